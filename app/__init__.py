@@ -1,0 +1,1 @@
+"""Suspension Studio web service: FastAPI app, settings and command line."""

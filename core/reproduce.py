@@ -1,0 +1,225 @@
+"""Reproduce the paper's tables with our engine, beside the printed values.
+
+The printed values are kept here only to be *shown next to* ours (the
+"paper" column) and to explain differences; nothing we output is copied
+from them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from core.design import StateFeedback, design_place, passive
+from core.model import controllability, modes, observability, quarter_car, transfer_function
+from core.model import half_car as build_half_car
+from core.params import CostWeights, StepRoad, TimeGrid
+from core.presets import (
+    PAPER_BUMP_ROAD,
+    PAPER_FSFB_POLES,
+    PAPER_HALF_CAR,
+    PAPER_QUARTER_CAR,
+    PAPER_ROAD_DURATION_S,
+)
+from core.response import Response, simulate
+
+__all__ = [
+    "PAPER_PRINTED",
+    "Reproduction",
+    "format_text",
+    "half_car_row",
+    "quarter_car_row",
+    "reproduce",
+]
+
+#: The paper's printed numbers, for side-by-side display only.
+PAPER_PRINTED: dict[str, Any] = {
+    "eq20_num": [24.13, 7062.0, 20830.0],
+    "eq20_den": [1.0, 50.69, 1732.0, 7062.0, 20830.0],
+    "table3": {
+        "open_loop": {"cost_j": None, "overshoot_pct": 29.429, "settling_time_s": 1.97},
+        "fsfb": {"cost_j": 204.0, "overshoot_pct": 24.74, "settling_time_s": 1.79},
+        "ga_lqr": {"cost_j": 161.0, "overshoot_pct": 22.69, "settling_time_s": 1.69},
+    },
+    "table6": {
+        "passive": {"v_cg_m_s": 0.61, "pitch_deg": 8.2},
+        "ga_lqr": {"v_cg_m_s": 0.59, "pitch_deg": 7.3},
+    },
+}
+
+METRIC_KEYS = (
+    "overshoot_pct",
+    "settling_time_s",
+    "rise_time_s",
+    "peak",
+    "steady_state_error_pct",
+    "cost_j",
+    "closed_loop_poles",
+    "body_position_m_peak",
+    "body_accel_m_s2_peak",
+    "body_accel_m_s2_rms",
+    "working_space_m_peak",
+    "force_n_peak",
+)
+HALF_KEYS = (
+    "v_cg_m_s_peak",
+    "v_cg_m_s_rms",
+    "pitch_deg_peak",
+    "pitch_deg_rms",
+    "cost_j",
+    "closed_loop_poles",
+    "working_space_m_peak",
+    "force_n_peak",
+)
+
+#: The paper's step test: unit road step, 5 s on a 1 ms grid.
+STEP_GRID = TimeGrid(duration_s=5.0, dt_s=1e-3)
+#: Table 5: 60 s; 1 ms grid.
+ROAD_GRID = TimeGrid(duration_s=PAPER_ROAD_DURATION_S, dt_s=1e-3)
+
+
+@dataclass
+class Reproduction:
+    """Our numbers for the paper's tables, and one line per difference."""
+
+    transfer_function: dict[str, list[float]]
+    quarter_car: dict[str, dict[str, Any]]
+    half_car: dict[str, dict[str, Any]]
+    model: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``--json`` form (keys as in issue 2, plus ``paper`` and ``notes``)."""
+        return {
+            "transfer_function": self.transfer_function,
+            "quarter_car": self.quarter_car,
+            "half_car": self.half_car,
+            "model": self.model,
+            "paper": PAPER_PRINTED,
+            "notes": self.notes,
+        }
+
+
+def _pick(r: Response, keys: tuple[str, ...]) -> dict[str, Any]:
+    return {k: r.metrics.get(k) for k in keys}
+
+
+def quarter_car_row(
+    controller: StateFeedback, weights: CostWeights | None = None
+) -> dict[str, Any]:
+    """Table 3 metrics of one quarter-car controller on the paper's unit step."""
+    m = quarter_car(PAPER_QUARTER_CAR)
+    return _pick(
+        simulate(m, controller, StepRoad(amplitude_m=1.0), STEP_GRID, weights=weights), METRIC_KEYS
+    )
+
+
+def half_car_row(controller: StateFeedback) -> dict[str, Any]:
+    """Table 6 metrics of one half-car controller on the paper's bump road."""
+    m = build_half_car(PAPER_HALF_CAR)
+    return _pick(simulate(m, controller, PAPER_BUMP_ROAD, ROAD_GRID), HALF_KEYS)
+
+
+def reproduce() -> Reproduction:
+    """Compute eq. (20), Table 3 (open loop, FSFB) and Table 6 (passive)."""
+    q = quarter_car(PAPER_QUARTER_CAR)
+    h = build_half_car(PAPER_HALF_CAR)
+    num, den = transfer_function(q)
+    fsfb = design_place(q, PAPER_FSFB_POLES)
+    qc = {"open_loop": quarter_car_row(passive(q)), "fsfb": quarter_car_row(fsfb)}
+    qc["fsfb"]["gain_k"] = fsfb.K[0].tolist()
+    hc = {"passive": half_car_row(passive(h))}
+    ctrb_h = controllability(h)
+    notes = [
+        "eq. (20): ours is derived from eqs. (1)-(2) with the tyre damper on velocities; "
+        "the paper prints 4 significant digits.",
+        "Table 3 FSFB: simulated with the paper's explicit poles; the zeros of the road-to-body "
+        "path and the steady-state error of absolute-position feedback change Mp and Ts from "
+        "what eqs. (7)-(8) predict (paper-notes 4), so ours differ from the printed row.",
+        "Table 3 J: the paper's scaling is unstated (paper-notes 11); ours uses the fixed "
+        "evaluation weights of CostWeights (Bryson: 10 kN, 0.1 m, 1 m/s), J in seconds.",
+        "Table 3 X1, X2: not reproducible as printed (peak or RMS unstated, paper-notes 11); "
+        "we report body_position_m_peak and body_accel_m_s2_peak/rms.",
+        "Table 6: depends on values the paper leaves out (rear tyres, bogie pivot; "
+        "paper-notes 13, README 'Model assumptions'): a qualitative target. The paper's V_CG "
+        "is likelier an RMS (ours over 60 s), its pitch a peak.",
+        f"half-car: {14 - ctrb_h.rank} mode(s) not controllable from the front actuator at "
+        f"tolerance {ctrb_h.tolerance:g} (PBH margin {ctrb_h.margin:.1e}): the antisymmetric "
+        "bogie axle hop; stable, so LQR still applies.",
+    ]
+    model_info = {
+        "quarter_car": {
+            "modes": [_mode(md) for md in modes(q)],
+            "controllable": controllability(q).full_rank,
+            "observable_from_body_position": observability(q).full_rank,
+        },
+        "half_car": {
+            "modes": [_mode(md) for md in modes(h)],
+            "controllable_rank": ctrb_h.rank,
+            "observable_from_body_position": observability(h).full_rank,
+        },
+    }
+    return Reproduction(
+        transfer_function={"num": [float(x) for x in num], "den": [float(x) for x in den]},
+        quarter_car=qc,
+        half_car=hc,
+        model=model_info,
+        notes=notes,
+    )
+
+
+def _mode(md: Any) -> dict[str, Any]:
+    return {
+        "frequency_hz": md.frequency_hz,
+        "damping_ratio": md.damping_ratio,
+        "label": md.label,
+        "pole": [md.pole.real, md.pole.imag],
+    }
+
+
+def format_text(rep: Reproduction) -> str:
+    """Human-readable tables: ours beside the paper's printed values."""
+    P = PAPER_PRINTED
+    lines = ["Eq. (20) road -> body position, ours (paper):"]
+    for key in ("num", "den"):
+        pairs = zip(rep.transfer_function[key], P[f"eq20_{key}"], strict=True)
+        lines.append(f"  {key}: " + ", ".join(f"{a:.4g} ({b:g})" for a, b in pairs))
+    lines.append("")
+    lines.append("Table 3, quarter-car unit road step, ours (paper):")
+    head = ("model", "J [s]", "Mp %", "Ts [s]", "ess %", "peak Z2 [m]")
+    lines.append("  {:<10} {:>16} {:>16} {:>14} {:>8} {:>12}".format(*head))
+    names = {"open_loop": "Open-loop", "fsfb": "FSFB", "ga_lqr": "GA-LQR"}
+    for key, row in rep.quarter_car.items():
+        pp = P["table3"].get(key, {})
+        lines.append(
+            f"  {names.get(key, key):<10} {_pair(row['cost_j'], pp.get('cost_j')):>16} "
+            f"{_pair(row['overshoot_pct'], pp.get('overshoot_pct')):>16} "
+            f"{_pair(row['settling_time_s'], pp.get('settling_time_s')):>14} "
+            f"{_fmt(row['steady_state_error_pct']):>8} {_fmt(row['body_position_m_peak']):>12}"
+        )
+    lines.append("")
+    lines.append("Table 6, half-car on the bump road (60 s), ours (paper):")
+    head6 = ("model", "V_CG rms", "V_CG peak", "pitch peak deg", "pitch rms")
+    lines.append("  {:<10} {:>16} {:>10} {:>16} {:>10}".format(*head6))
+    for key, row in rep.half_car.items():
+        pp = P["table6"].get(key, {})
+        v_rms = _pair(row["v_cg_m_s_rms"], pp.get("v_cg_m_s"))
+        pitch = _pair(row["pitch_deg_peak"], pp.get("pitch_deg"))
+        lines.append(
+            f"  {names.get(key, key.capitalize()):<10} {v_rms:>16} "
+            f"{_fmt(row['v_cg_m_s_peak']):>10} {pitch:>16} {_fmt(row['pitch_deg_rms']):>10}"
+        )
+    lines.append("")
+    lines.append("Why ours differ:")
+    lines.extend(f"  - {n}" for n in rep.notes)
+    return "\n".join(lines)
+
+
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return "-"
+    return "0" if abs(x) < 1e-9 else f"{x:.4g}"
+
+
+def _pair(ours: float | None, paper: float | None) -> str:
+    return f"{_fmt(ours)} ({'-' if paper is None else f'{paper:g}'})"
