@@ -1,4 +1,4 @@
-"""The ``suspension-studio`` command line: serve, reproduce."""
+"""The ``suspension-studio`` command line: serve, reproduce, ga."""
 
 from __future__ import annotations
 
@@ -6,6 +6,10 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from core.ga import GenerationSummary
 
 __all__ = ["main"]
 
@@ -35,6 +39,59 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(done: int, total: int, best: float, width: int = 30) -> None:
+    filled = int(width * done / max(total, 1))
+    bar = "#" * filled + "-" * (width - filled)
+    sys.stderr.write(f"\r[{bar}] {done}/{total}  best fitness {best:.6g}")
+    sys.stderr.flush()
+
+
+def _ga(args: argparse.Namespace) -> int:
+    from core.ga import run
+    from core.ga_config import GAConfig
+
+    config = GAConfig(vehicle=args.vehicle, seed=args.seed)
+    total = config.generations
+
+    def on_generation(s: GenerationSummary) -> None:
+        if not args.quiet:
+            _progress(s.generation, total, s.best_fitness)
+
+    res = run(config, on_generation=on_generation)
+    if not args.quiet:
+        sys.stderr.write("\n")
+    best = res.best
+    if args.json:
+        out = {
+            "config": config.model_dump(mode="json"),
+            "seconds": res.seconds,
+            "stop_reason": res.stop_reason,
+            "evaluations": res.state.evaluations,
+            "best": best.to_json(),
+            "history": [
+                {"generation": h.generation, "best": h.best_fitness, "mean": h.mean_fitness}
+                for h in res.history
+            ],
+        }
+        json.dump(out, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(
+        f"GA-LQR on the {config.vehicle}, seed {config.seed}: {res.stop_reason} after "
+        f"{best.generation} generations, {res.state.evaluations} evaluations, {res.seconds:.2f} s"
+    )
+    print(f"  best fitness {best.best_fitness:.6g}")
+    print("  genes [q1 q2 q3 q4 r1] = [" + ", ".join(f"{g:.4g}" for g in best.best_genes) + "]")
+    print("  K = [" + ", ".join(f"{k:.5g}" for k in best.best_gain) + "]")
+    for c in best.constraints:
+        state = "ok  " if c["holds"] else "FAIL"
+        measured = "-" if c["measured"] is None else f"{c['measured']:.4g}"
+        print(f"  {state} {c['name']:<24} {measured} (limit {c['limit']:g})")
+    for k, v in best.best_metrics.items():
+        print(f"  {k:<24} {'-' if v is None else f'{v:.4g}'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and ``--help``)."""
     p = argparse.ArgumentParser(prog="suspension-studio", description=__doc__)
@@ -46,6 +103,12 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("reproduce", help="the paper's tables computed by our engine")
     r.add_argument("--json", action="store_true", help="print JSON")
     r.set_defaults(func=_reproduce)
+    g = sub.add_parser("ga", help="run one GA-LQR search (paper Table 1 settings)")
+    g.add_argument("--vehicle", choices=["quarter-car", "half-car"], default="quarter-car")
+    g.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
+    g.add_argument("--json", action="store_true", help="print JSON")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.set_defaults(func=_ga)
     return p
 
 

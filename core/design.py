@@ -280,14 +280,16 @@ def design_lqr(
     if not rep.stable_defects:
         raise UncontrollableError("(A, B) is not stabilisable: an unstable mode cannot be moved")
     try:
-        K, P, E = control.lqr(model.A, model.B_u, Qa, Ra)
+        # scipy's Schur solver explicitly: slycot (when installed) is less
+        # accurate on the stiff half-car and would make results machine-dependent
+        K, P, _ = control.lqr(model.A, model.B_u, Qa, Ra, method="scipy")
     except Exception as exc:  # python-control raises several types (ValueError, ControlArgument)
         raise WeightError(f"the Riccati equation has no stabilising solution: {exc}") from exc
     K = np.atleast_2d(np.asarray(K, dtype=float))
     return StateFeedback(
         kind,
         K,
-        _sorted_poles(E),
+        _sorted_poles(np.linalg.eigvals(model.A - model.B_u @ K)),
         Q=Qa,
         R=Ra,
         P=np.asarray(P, dtype=float),

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy import linalg
 
 __all__ = [
     "StepMetrics",
@@ -139,13 +140,25 @@ def rms(y: Array, dt: float) -> Array:
     return out
 
 
-def lyapunov_batch(A: Array, Qc: Array) -> Array:
-    """Solve ``A' P + P A + Qc = 0`` for a batch (N, n, n) by a Kronecker solve.
+#: Up to this order Lyapunov equations are solved as one batched Kronecker
+#: system; above it, by scipy's Bartels-Stewart solver per member.
+KRONECKER_MAX_N = 6
 
-    Cheap for the small ``n`` of vehicle models and vectorised over the
-    batch; cross-checked against ``scipy.linalg.solve_continuous_lyapunov``.
+
+def lyapunov_batch(A: Array, Qc: Array) -> Array:
+    """Solve ``A' P + P A + Qc = 0`` for a batch (N, n, n).
+
+    Small orders (the quarter-car) use one batched Kronecker solve; larger
+    ones (the half-car, n = 14) call ``scipy.linalg.solve_continuous_lyapunov``
+    per member, which is Schur-based and robust.
     """
     N, n, _ = A.shape
+    if n > KRONECKER_MAX_N:
+        out = np.empty((N, n, n))
+        for i in range(N):
+            Pi = linalg.solve_continuous_lyapunov(A[i].T, -Qc[i])
+            out[i] = 0.5 * (Pi + Pi.T)
+        return out
     eye = np.eye(n)
     At = np.swapaxes(A, 1, 2)
     # vec(A'P + PA) = (I kron A' + A' kron I) vec(P), row-major vec

@@ -412,6 +412,8 @@ def half_car(p: HalfCarParams) -> StateSpaceModel:
         o.add("pitch", "rad", pos=th)
         o.add("pitch_rate", "rad/s", vel=th)
         o.add("pitch_acceleration", "rad/s^2", acc=th)
+        o.add("front_body_position", "m", pos=front_attach)
+        o.add("front_body_velocity", "m/s", vel=front_attach)
         o.add("front_body_acceleration", "m/s^2", acc=front_attach)
         o.add("working_space", "m", pos=front_attach - z1)
         o.add("working_space_rate", "m/s", vel=front_attach - z1)

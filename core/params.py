@@ -219,13 +219,13 @@ class CostWeights(_Params):
 
     ``J = int q1 fa^2 + q2 (Z2 - Z2_final)^2 + q3 (dZ2/dt)^2 dt``. These are
     *evaluation* weights, separate from the LQR design weights (paper-notes
-    7). The defaults normalise by 10 kN, 0.1 m and 1 m/s (Bryson's rule),
-    so J is in seconds.
+    7). The defaults normalise by 10 kN, 1 m (the paper's unit step) and
+    1 m/s (Bryson's rule), so J is in seconds.
     """
 
     q1_force: float = Field(default=1e-8, ge=0, le=1e6, description="Weight on fa^2 [1/N^2]")
     q2_position: float = Field(
-        default=100.0, ge=0, le=1e12, description="Weight on the body position deviation [1/m^2]"
+        default=1.0, ge=0, le=1e12, description="Weight on the body position deviation [1/m^2]"
     )
     q3_velocity: float = Field(
         default=1.0, ge=0, le=1e12, description="Weight on the body velocity^2 [s^2/m^2]"

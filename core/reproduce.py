@@ -10,8 +10,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from core.design import StateFeedback, design_place, passive
-from core.model import controllability, modes, observability, quarter_car, transfer_function
+from core.ga import GenerationSummary
+from core.ga import run as run_ga
+from core.ga_config import GAConfig
+from core.model import (
+    StateSpaceModel,
+    controllability,
+    modes,
+    observability,
+    quarter_car,
+    transfer_function,
+)
 from core.model import half_car as build_half_car
 from core.params import CostWeights, StepRoad, TimeGrid
 from core.presets import (
@@ -49,6 +61,7 @@ PAPER_PRINTED: dict[str, Any] = {
 
 METRIC_KEYS = (
     "overshoot_pct",
+    "overshoot_ref_pct",
     "settling_time_s",
     "rise_time_s",
     "peak",
@@ -87,6 +100,7 @@ class Reproduction:
     half_car: dict[str, dict[str, Any]]
     model: dict[str, Any]
     notes: list[str] = field(default_factory=list)
+    ga_history: list[dict[str, float]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` form (keys as in issue 2, plus ``paper`` and ``notes``)."""
@@ -95,6 +109,7 @@ class Reproduction:
             "quarter_car": self.quarter_car,
             "half_car": self.half_car,
             "model": self.model,
+            "ga_history": self.ga_history,
             "paper": PAPER_PRINTED,
             "notes": self.notes,
         }
@@ -120,15 +135,36 @@ def half_car_row(controller: StateFeedback) -> dict[str, Any]:
     return _pick(simulate(m, controller, PAPER_BUMP_ROAD, ROAD_GRID), HALF_KEYS)
 
 
-def reproduce() -> Reproduction:
-    """Compute eq. (20), Table 3 (open loop, FSFB) and Table 6 (passive)."""
+def _ga_controller(model: StateSpaceModel, summary: GenerationSummary) -> StateFeedback:
+    K = np.array([summary.best_gain])
+    return StateFeedback("ga_lqr", K, np.sort_complex(np.linalg.eigvals(model.A - model.B_u @ K)))
+
+
+def reproduce(*, seed: int = 0) -> Reproduction:
+    """Compute eq. (20), Table 3, Table 6 and the GA convergence (Fig. 4).
+
+    The GA-LQR rows come from the paper's GA (Table 1 settings, ``seed``) on
+    each vehicle; the best gain is then simulated like the other rows.
+    """
     q = quarter_car(PAPER_QUARTER_CAR)
     h = build_half_car(PAPER_HALF_CAR)
     num, den = transfer_function(q)
     fsfb = design_place(q, PAPER_FSFB_POLES)
     qc = {"open_loop": quarter_car_row(passive(q)), "fsfb": quarter_car_row(fsfb)}
     qc["fsfb"]["gain_k"] = fsfb.K[0].tolist()
+    ga_q = run_ga(GAConfig(seed=seed))
+    qc["ga_lqr"] = quarter_car_row(_ga_controller(q, ga_q.best))
+    qc["ga_lqr"]["gain_k"] = ga_q.best.best_gain
+    qc["ga_lqr"]["genes"] = ga_q.best.best_genes
     hc = {"passive": half_car_row(passive(h))}
+    ga_h = run_ga(GAConfig(vehicle="half-car", seed=seed))
+    hc["ga_lqr"] = half_car_row(_ga_controller(h, ga_h.best))
+    hc["ga_lqr"]["gain_k"] = ga_h.best.best_gain
+    hc["ga_lqr"]["genes"] = ga_h.best.best_genes
+    history = [
+        {"generation": g.generation, "best": g.best_fitness, "mean": g.mean_fitness}
+        for g in ga_q.history
+    ]
     ctrb_h = controllability(h)
     notes = [
         "eq. (20): ours is derived from eqs. (1)-(2) with the tyre damper on velocities; "
@@ -137,7 +173,7 @@ def reproduce() -> Reproduction:
         "path and the steady-state error of absolute-position feedback change Mp and Ts from "
         "what eqs. (7)-(8) predict (paper-notes 4), so ours differ from the printed row.",
         "Table 3 J: the paper's scaling is unstated (paper-notes 11); ours uses the fixed "
-        "evaluation weights of CostWeights (Bryson: 10 kN, 0.1 m, 1 m/s), J in seconds.",
+        "evaluation weights of CostWeights (Bryson: 10 kN, 1 m, 1 m/s), J in seconds.",
         "Table 3 X1, X2: not reproducible as printed (peak or RMS unstated, paper-notes 11); "
         "we report body_position_m_peak and body_accel_m_s2_peak/rms.",
         "Table 6: depends on values the paper leaves out (rear tyres, bogie pivot; "
@@ -159,12 +195,23 @@ def reproduce() -> Reproduction:
             "observable_from_body_position": observability(h).full_rank,
         },
     }
+    notes.append(
+        "GA-LQR: our GA with Table 1 settings, Bryson gene scaling and the documented "
+        "scenario (README 'GA-LQR'); overshoot is relative to each response's own final "
+        "value, so FSFB's 11 % steady-state error lowers its printed Mp: against the road "
+        "step (overshoot_ref_pct) FSFB overshoots far more than GA-LQR."
+    )
+    notes.append(
+        "Table 6 GA-LQR: on 0.3 m bumps no controller meets the paper's F1/F2 limits "
+        "(made for comfort, not for bumps this size); the GA trades them against J."
+    )
     return Reproduction(
         transfer_function={"num": [float(x) for x in num], "den": [float(x) for x in den]},
         quarter_car=qc,
         half_car=hc,
         model=model_info,
         notes=notes,
+        ga_history=history,
     )
 
 
@@ -209,6 +256,12 @@ def format_text(rep: Reproduction) -> str:
             f"  {names.get(key, key.capitalize()):<10} {v_rms:>16} "
             f"{_fmt(row['v_cg_m_s_peak']):>10} {pitch:>16} {_fmt(row['pitch_deg_rms']):>10}"
         )
+    if rep.ga_history:
+        lines.append("")
+        lines.append("Fig. 4, GA-LQR convergence (quarter-car), best / mean fitness:")
+        for h in rep.ga_history:
+            if h["generation"] % 5 == 0 or h["generation"] == rep.ga_history[-1]["generation"]:
+                lines.append(f"  gen {h['generation']:>3}: {h['best']:.5g} / {h['mean']:.5g}")
     lines.append("")
     lines.append("Why ours differ:")
     lines.extend(f"  - {n}" for n in rep.notes)

@@ -121,8 +121,11 @@ def simulate(
         w0 = w[0]
         yf = dc_gain(cl) @ w0
         sm = step_metrics(t, Y[ib][None], yf[[ib]], road.amplitude_m)
+        peak_ref = float(np.max(Y[ib] * np.sign(road.amplitude_m)))
         metrics.update(
             overshoot_pct=float(sm.overshoot_pct[0]),
+            overshoot_ref_pct=max(0.0, (peak_ref - abs(road.amplitude_m)) / abs(road.amplitude_m))
+            * 100.0,
             settling_time_s=_finite(sm.settling_time_s[0]),
             rise_time_s=_finite(sm.rise_time_s[0]),
             peak=float(sm.peak[0]),
@@ -135,6 +138,7 @@ def simulate(
     else:
         for key in (
             "overshoot_pct",
+            "overshoot_ref_pct",
             "settling_time_s",
             "rise_time_s",
             "peak",

@@ -28,7 +28,13 @@ __all__ = ["discretize_foh", "simulate_batch"]
 
 Array = npt.NDArray[np.float64]
 
-#: Constant-input stretches shorter than this are stepped, not doubled.
+#: Entries of Ad^m below this are set to zero (they are below any output's resolution).
+_TINY = 1e-250
+
+#: Block length of the blocked constant-input solution.
+_BLOCK = 64
+
+#: Constant-input stretches shorter than this are stepped, not blocked.
 _MIN_DOUBLING_RUN = 16
 
 
@@ -72,21 +78,74 @@ def _runs(w: Array) -> list[tuple[int, int, bool]]:
     return [(int(a), int(b), bool(const[a])) for a, b in itertools.pairwise(bounds)]
 
 
-def _double(Ad: Array, g: Array, X: Array, start: int, stop: int) -> None:
-    """Fill ``X[:, start+1 : stop+1]`` for constant forcing ``g`` by doubling."""
-    x0 = X[:, start]
-    total = stop - start + 1  # samples in the block, x0 included
-    m = 1
-    P = Ad  # Ad^m
-    while m < total:
-        xm = np.einsum("inj,ij->in", Ad, X[:, start + m - 1]) + g
-        take = min(m, total - m)
-        blk = X[:, start : start + take] - x0[:, None]
-        X[:, start + m : start + m + take] = np.matmul(blk, np.swapaxes(P, 1, 2)) + xm[:, None]
+def _constant_run(
+    Ad: Array, g: Array, C: Array, dw: Array, e0: Array, L: int
+) -> tuple[Array, Array]:
+    """Outputs of ``L`` steps of ``x[k+1] = Ad x[k] + g`` from ``e0``, written to ``out``.
+
+    With ``e_j`` the state ``j`` steps in, ``e_{kB+j} = Ad^(kB) (e_j - e_0) + e_(kB)``:
+    the first block of ``B`` states is stepped, the block starts ``e_(kB)``
+    follow from ``e_(k+1)B = Ad^B (e_(kB) - e_0) + e_B``, and every output
+    sample is then one entry of a single batched product
+    ``[C Ad^(kB), C e_(kB) + D w] @ [e_j - e_0; 1]``. No state trajectory is
+    stored; the product writes each output sample once.
+
+    Parameters
+    ----------
+    Ad : (N, n, n); g : (N, n) forcing; C : (N, p, n); dw : (N, p) the
+    constant ``D w``; e0 : (N, n); L : number of steps.
+
+    Returns
+    -------
+    Y : ndarray, shape (N, p, L + 1)
+        The outputs (a view into a block-padded array).
+    x : ndarray, shape (N, n)
+        The state after the ``L`` steps.
+    """
+    N, n, _ = Ad.shape
+    p = C.shape[1]
+    B = min(_BLOCK, L + 1)
+    K = -(-(L + 1) // B)
+    E = np.empty((N, n, B))
+    E[:, :, 0] = e0
+    x = e0[..., None]
+    for j in range(1, B):
+        x = Ad @ x + g[..., None]
+        E[:, :, j] = x[..., 0]
+    AdB = np.linalg.matrix_power(Ad, B)
+    eB = (Ad @ x)[..., 0] + g
+    # C Ad^(kB) and Ad^(kB) d_1 for every block k, by doubling both sequences:
+    # S[m:2m] = S[0:m] Ad^(mB); the powers themselves are never stored.
+    CP = np.empty((N, K, p, n))
+    CP[:, 0] = C
+    d1 = eB - e0
+    V = np.empty((N, K, n))  # V[k] = Ad^(kB) d_1
+    V[:, 0] = d1
+    m, Qm = 1, AdB
+    while m < K:
+        take = min(m, K - m)
+        CP[:, m : m + take] = CP[:, :take] @ Qm[:, None]
+        V[:, m : m + take] = V[:, :take] @ np.swapaxes(Qm, 1, 2)
         m += take
-        if m < total:
-            P = P @ P
-    # m doubled exactly when take == m; P then equals Ad^m for the next round
+        if m < K:
+            Qm = Qm @ Qm
+            # powers of a stable Ad decay towards underflow; denormal numbers
+            # would slow every later product by orders of magnitude
+            Qm[np.abs(Qm) < _TINY] = 0.0
+    # block starts: d_k = e_(kB) - e_0 obeys d_(k+1) = Ad^B d_k + d_1, d_0 = 0,
+    # so d_k = sum_(i<k) V[i] (an exclusive cumulative sum)
+    starts = e0[:, None, :] + np.cumsum(V, axis=1) - V
+    M = np.empty((N, p, K, n + 1))
+    M[..., :n] = np.swapaxes(CP, 1, 2)
+    M[..., n] = np.swapaxes(starts @ np.swapaxes(C, 1, 2), 1, 2) + dw[..., None]
+    Eaug = np.empty((N, n + 1, B))
+    Eaug[:, :n] = E - e0[..., None]
+    Eaug[:, n] = 1.0
+    Yb = (M.reshape(N, p * K, n + 1) @ Eaug).reshape(N, p, K * B)
+    kk, jj = divmod(L, B)
+    Pk = np.linalg.matrix_power(AdB, kk)
+    x_end = (Pk @ (E[:, :, jj] - e0)[..., None])[..., 0] + starts[:, kk]
+    return Yb[:, :, : L + 1], x_end
 
 
 def simulate_batch(
@@ -137,26 +196,47 @@ def simulate_batch(
     if not np.all(np.isfinite(w)):
         raise ScenarioError("the road input has non-finite samples")
     Ad, Bd0, Bd1 = discretize_foh(A, B, dt)
-    X = np.zeros((N, T, n))
-    if x0 is not None:
-        X[:, 0] = x0
-    for start, stop, constant in _runs(w):
-        if constant and stop - start >= _MIN_DOUBLING_RUN:
-            if not np.any(X[:, start]) and not np.any(w[start]):
-                continue  # at rest with no input: stays exactly zero
-            g = np.einsum("inm,m->in", Bd0 + Bd1, w[start])
-            _double(Ad, g, X, start, stop)
+    p = C.shape[1]
+    x = np.zeros((N, n)) if x0 is None else np.array(x0, dtype=float).reshape(N, n)
+    runs = _runs(w)
+    if len(runs) == 1 and runs[0][2] and T - 1 >= _MIN_DOUBLING_RUN:
+        # one constant input over the whole grid (a road step): no copy at all
+        Y, x = _constant_run(Ad, (Bd0 + Bd1) @ w[0], C, D @ w[0], x, T - 1)
+        _check_final(x, max_abs)
+        return Y
+    Y = np.empty((N, p, T))
+    Y[:, :, 0] = (C @ x[..., None])[..., 0] + D @ w[0]
+    if T == 1:
+        return Y
+    for start, stop, constant in runs:
+        L = stop - start
+        if constant and L >= _MIN_DOUBLING_RUN:
+            if not np.any(x) and not np.any(w[start]):
+                Y[:, :, start + 1 : stop + 1] = 0.0  # at rest with no input: stays zero
+                continue
+            g = (Bd0 + Bd1) @ w[start]
+            Y[:, :, start : stop + 1], x = _constant_run(Ad, g, C, D @ w[start], x, L)
         else:
-            F = np.einsum("inm,km->kin", Bd0, w[start:stop]) + np.einsum(
-                "inm,km->kin", Bd1, w[start + 1 : stop + 1]
-            )
-            x = X[:, start]
-            for j in range(stop - start):
-                x = np.einsum("inj,ij->in", Ad, x) + F[j]
-                X[:, start + j + 1] = x
-    if not np.all(np.isfinite(X)) or np.max(np.abs(X)) > max_abs:
+            # forcing of each step, (L, N, n, 1) so that F[j] adds without a copy
+            F = np.ascontiguousarray(
+                np.moveaxis(Bd0 @ w[start:stop].T + Bd1 @ w[start + 1 : stop + 1].T, 2, 0)
+            )[..., None]
+            Xs = np.empty((L, N, n, 1))
+            xc = x[..., None]
+            for j in range(L):
+                xc = Ad @ xc + F[j]
+                Xs[j] = xc
+            x = xc[..., 0]
+            Xs = np.moveaxis(Xs[..., 0], 0, 2)
+            Y[:, :, start + 1 : stop + 1] = C @ Xs + D @ w[start + 1 : stop + 1].T
+    _check_final(x, max_abs)
+    return Y
+
+
+def _check_final(x: Array, max_abs: float) -> None:
+    """A divergence (or a NaN) shows in the final state."""
+    peak = float(np.max(np.abs(x))) if x.size else 0.0
+    if not peak <= max_abs:  # also catches NaN
         raise SimulationError(
             f"the response diverged (|x| > {max_abs:g}): the closed loop is unstable"
         )
-    Y: Array = np.einsum("ipn,ikn->ipk", C, X) + np.einsum("ipm,km->ipk", D, w)
-    return Y

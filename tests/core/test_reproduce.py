@@ -54,6 +54,20 @@ def test_cli_json() -> None:
     assert data["transfer_function"]["den"][0] == 1.0
 
 
+def test_cli_ga_json() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", "ga", "--seed", "1", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
+    data = json.loads(out.stdout)
+    assert data["evaluations"] == 2500 and len(data["history"]) == 31
+    assert data["best"]["best_fitness"] == data["history"][-1]["best"]
+    assert "30/30" in out.stderr  # the progress bar
+
+
 def test_cli_text_explains_differences() -> None:
     out = subprocess.run(
         [sys.executable, "-m", "app.cli", "reproduce"],

@@ -10,7 +10,7 @@ from scipy import linalg
 from core.design import design_lqr, design_place, passive, poles_from_specs, stack_closed_loops
 from core.metrics import lyapunov_batch, quadratic_cost_from_state, step_metrics
 from core.model import StateSpaceModel
-from core.params import StepRoad, TimeGrid
+from core.params import CostWeights, StepRoad, TimeGrid
 from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES, PAPER_SPECS
 from core.response import simulate
 from core.roads import road_profile
@@ -123,7 +123,8 @@ def test_closed_form_cost_equals_long_simulation(qcar: StateSpaceModel) -> None:
     cl = stack_closed_loops(qcar, c.K[None])
     yf = (cl.D - cl.C @ np.linalg.solve(cl.A, cl.B))[0, :, 0]
     names = ["actuator_force", "body_position", "body_velocity"]
-    wts = np.array([1e-8, 100.0, 1.0])
+    cw = CostWeights()
+    wts = np.array([cw.q1_force, cw.q2_position, cw.q3_velocity])
     dev = np.stack([r.outputs[n] - yf[qcar.output_index(n)] for n in names])
     j_sim = np.trapezoid(wts @ dev**2, dx=1e-4)
     assert r.metrics["cost_j"] == pytest.approx(j_sim, rel=1e-5)

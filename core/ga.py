@@ -1,0 +1,397 @@
+"""The GA-LQR search as a sequence of pure steps over a saveable state.
+
+Operators (paper Table 1, "GA-LQR Methodology"), one fixed partition of
+each new population:
+
+- elitist selection: the best ``n_elite`` chromosomes are carried over
+  with their fitness (so the best fitness never rises);
+- crossover: each child takes genes 1..split (default 1-3) from one elite
+  and the rest (4-5) from another, the two drawn uniformly without
+  replacement from the elites (the paper recombines "the best
+  representatives"; the draw is our documented choice);
+- mutation: copies of members drawn uniformly from the whole population,
+  each with exactly one gene (drawn like MATLAB's ``randi(5)``) redrawn
+  uniformly within its bounds.
+
+The initial population (generation 0) is uniform within the bounds. One
+``numpy.random.Generator`` (PCG64) per run, seeded from the config; its
+state is part of :class:`GAState`, so a run resumed from any saved state
+continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, cast
+
+import numpy as np
+import numpy.typing as npt
+
+from core.ga_config import GAConfig
+from core.ga_eval import CONSTRAINT_NAMES, Evaluation, evaluate, problem_for
+
+__all__ = [
+    "GAResult",
+    "GAState",
+    "GenerationSummary",
+    "Offspring",
+    "finished",
+    "initial_state",
+    "next_population",
+    "run",
+    "step",
+]
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GenerationSummary:
+    """What one generation produced; JSON-serialisable through :meth:`to_json`."""
+
+    generation: int
+    best_fitness: float
+    mean_fitness: float
+    worst_fitness: float
+    best_genes: list[float]
+    best_gain: list[float]
+    best_poles: list[list[float]]
+    constraints: list[dict[str, Any]]
+    best_metrics: dict[str, float | None]
+    n_failed: int
+    evaluations: int
+
+    def to_json(self) -> dict[str, Any]:
+        """A plain dict (floats, lists, None)."""
+        return {
+            "generation": self.generation,
+            "best_fitness": self.best_fitness,
+            "mean_fitness": self.mean_fitness,
+            "worst_fitness": self.worst_fitness,
+            "best_genes": self.best_genes,
+            "best_gain": self.best_gain,
+            "best_poles": self.best_poles,
+            "constraints": self.constraints,
+            "best_metrics": self.best_metrics,
+            "n_failed": self.n_failed,
+            "evaluations": self.evaluations,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> GenerationSummary:
+        """Inverse of :meth:`to_json`."""
+        return cls(**d)
+
+
+@dataclass
+class GAState:
+    """The whole state of a run after a generation.
+
+    Attributes
+    ----------
+    generation : int
+        Index of the population held (0 = initial).
+    population : ndarray, shape (N, 5)
+    fitness : ndarray, shape (N,)
+    rng_state : dict
+        ``Generator.bit_generator.state`` (PCG64), JSON-serialisable.
+    evaluations : int
+        Fitness evaluations so far.
+    best_so_far : float
+        For the stall criterion.
+    stall : int
+        Generations without a relative gain of ``stall_tolerance``.
+    """
+
+    generation: int
+    population: Array
+    fitness: Array
+    rng_state: dict[str, Any]
+    evaluations: int
+    best_so_far: float
+    stall: int = 0
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON types; floats round-trip exactly through ``json``."""
+        return {
+            "generation": self.generation,
+            "population": self.population.tolist(),
+            "fitness": self.fitness.tolist(),
+            "rng_state": self.rng_state,
+            "evaluations": self.evaluations,
+            "best_so_far": self.best_so_far,
+            "stall": self.stall,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> GAState:
+        """Inverse of :meth:`to_json`."""
+        return cls(
+            generation=int(d["generation"]),
+            population=np.array(d["population"], dtype=float),
+            fitness=np.array(d["fitness"], dtype=float),
+            rng_state=d["rng_state"],
+            evaluations=int(d["evaluations"]),
+            best_so_far=float(d["best_so_far"]),
+            stall=int(d["stall"]),
+        )
+
+
+def _rng(state: dict[str, Any]) -> np.random.Generator:
+    bg = np.random.PCG64()
+    bg.state = cast("Any", state)
+    return np.random.Generator(bg)
+
+
+def _none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _summary(
+    config: GAConfig, gen: int, pop: Array, fit: Array, ev_best: Evaluation, evaluations: int
+) -> GenerationSummary:
+    cons = config.constraints
+    limits = (
+        cons.rms_accel_limit_m_s2,
+        cons.working_space_limit_m,
+        cons.dominant_real_max,
+        cons.steady_state_error_limit,
+    )
+    F = ev_best.F[0]
+    constraints: list[dict[str, Any]] = [
+        {
+            "name": name,
+            "value": _none(F[i]),
+            "limit": limits[i],
+            "holds": bool(np.isfinite(F[i]) and F[i] <= 0),
+            "penalty": float(cons.penalties[i] * max(0.0, F[i])) if np.isfinite(F[i]) else None,
+        }
+        for i, name in enumerate(CONSTRAINT_NAMES)
+    ]
+    # report the measured quantity next to F: value = F + limit
+    for c, lim in zip(constraints, limits, strict=True):
+        c["measured"] = None if c["value"] is None else c["value"] + lim
+    b = int(np.argmin(fit))
+    poles = ev_best.poles[0]
+    poles = poles[np.lexsort((poles.imag, -poles.real))]
+    return GenerationSummary(
+        generation=gen,
+        best_fitness=float(fit[b]),
+        mean_fitness=float(np.mean(fit)),
+        worst_fitness=float(np.max(fit)),
+        best_genes=[float(x) for x in pop[b]],
+        best_gain=[float(x) for x in ev_best.K[0, 0]],
+        best_poles=[[float(p.real), float(p.imag)] for p in poles],
+        constraints=constraints,
+        best_metrics={
+            "cost_j": _none(ev_best.cost_j[0]),
+            "overshoot_pct": _none(ev_best.overshoot_pct[0]),
+            "settling_time_s": _none(ev_best.settling_time_s[0]),
+            "steady_state_error_pct": _none(ev_best.steady_state_error_pct[0]),
+            "rms_accel_m_s2": _none(ev_best.rms_accel[0]),
+            "working_space_peak_m": _none(ev_best.working_space_peak[0]),
+        },
+        n_failed=int(np.sum(fit >= cons.failure_fitness)),
+        evaluations=evaluations,
+    )
+
+
+def initial_state(config: GAConfig) -> tuple[GAState, GenerationSummary]:
+    """Generation 0: a uniform random population, evaluated.
+
+    Examples
+    --------
+    >>> s, summ = initial_state(GAConfig(population=10, seed=1))
+    >>> s.generation, len(s.population), summ.evaluations
+    (0, 10, 10)
+    """
+    p = problem_for(config)
+    rng = np.random.default_rng(config.seed)
+    pop = rng.uniform(p.lo, p.hi, size=(config.population, p.lo.size))
+    ev = evaluate(p, pop)
+    fit = ev.fitness
+    state = GAState(
+        generation=0,
+        population=pop,
+        fitness=fit,
+        rng_state=dict(rng.bit_generator.state),
+        evaluations=config.population,
+        best_so_far=float(np.min(fit)),
+    )
+    best = _take(ev, int(np.argmin(fit)))
+    state.extras["best_eval"] = best
+    return state, _summary(config, 0, pop, fit, best, state.evaluations)
+
+
+@dataclass(frozen=True)
+class Offspring:
+    """A new population and where each member came from.
+
+    Attributes
+    ----------
+    population : ndarray, shape (N, g)
+        Elites, then crossover children, then mutants.
+    elite_fitness : ndarray
+        Fitness of the elites (carried over, not recomputed).
+    parents : ndarray of int, shape (n_children, 2)
+        Indices into the elites of each child's two parents.
+    mutant_source : ndarray of int
+        Index into the old population of each mutant's original.
+    mutant_gene : ndarray of int
+        The gene each mutant had redrawn.
+    """
+
+    population: Array
+    elite_fitness: Array
+    parents: npt.NDArray[np.int64]
+    mutant_source: npt.NDArray[np.int64]
+    mutant_gene: npt.NDArray[np.int64]
+
+    @property
+    def n_elite(self) -> int:
+        """Number of elites at the head of the population."""
+        return int(self.elite_fitness.size)
+
+
+def next_population(
+    config: GAConfig, pop: Array, fit: Array, rng: np.random.Generator
+) -> Offspring:
+    """Elites, crossover children and one-gene mutants of one generation."""
+    p = problem_for(config)
+    order = np.argsort(fit, kind="stable")
+    ne, nc, nm = config.n_elite, config.n_children, config.n_mutants
+    elites = pop[order[:ne]]
+    g = pop.shape[1]
+    split = config.crossover_split
+    children = np.empty((nc, g))
+    i1 = rng.integers(0, ne, size=nc)
+    i2 = rng.integers(0, max(ne - 1, 1), size=nc)
+    i2 = i2 + (i2 >= i1)  # two distinct elites: the second draw skips the first
+    children[:, :split] = elites[i1, :split]
+    children[:, split:] = elites[i2, split:]
+    src = rng.integers(0, pop.shape[0], size=nm)
+    genes = rng.integers(0, g, size=nm)
+    mutants = pop[src].copy()
+    mutants[np.arange(nm), genes] = rng.uniform(p.lo[genes], p.hi[genes])
+    return Offspring(
+        population=np.concatenate([elites, children, mutants]),
+        elite_fitness=fit[order[:ne]],
+        parents=np.stack([i1, i2], axis=1),
+        mutant_source=src,
+        mutant_gene=genes,
+    )
+
+
+def step(state: GAState, config: GAConfig) -> tuple[GAState, GenerationSummary]:
+    """One generation: ``state`` -> next state and its summary (pure).
+
+    Examples
+    --------
+    >>> cfg = GAConfig(population=10, seed=1)
+    >>> s0, _ = initial_state(cfg)
+    >>> s1, summ = step(s0, cfg)
+    >>> summ.generation, bool(summ.best_fitness <= s0.fitness.min())
+    (1, True)
+    """
+    rng = _rng(state.rng_state)
+    off = next_population(config, state.population, state.fitness, rng)
+    new, ne = off.population, off.n_elite
+    ev = evaluate(problem_for(config), new[ne:])
+    fit = np.concatenate([off.elite_fitness, ev.fitness])
+    best = float(np.min(fit))
+    gain = state.best_so_far - best
+    improved = gain > config.stall_tolerance * max(abs(state.best_so_far), 1e-300)
+    nxt = GAState(
+        generation=state.generation + 1,
+        population=new,
+        fitness=fit,
+        rng_state=dict(rng.bit_generator.state),
+        evaluations=state.evaluations + new.shape[0] - ne,
+        best_so_far=min(best, state.best_so_far),
+        stall=0 if improved else state.stall + 1,
+    )
+    b = int(np.argmin(fit))
+    if b >= ne:
+        best_ev = _take(ev, b - ne)
+    elif isinstance(state.extras.get("best_eval"), Evaluation):
+        best_ev = state.extras["best_eval"]  # the best is an elite: unchanged
+    else:  # resumed from a saved state: recompute once
+        best_ev = evaluate(problem_for(config), new[b : b + 1])
+    nxt.extras["best_eval"] = best_ev
+    return nxt, _summary(config, nxt.generation, new, fit, best_ev, nxt.evaluations)
+
+
+def _take(ev: Evaluation, k: int) -> Evaluation:
+    """Member ``k`` of a batch evaluation, as a batch of one."""
+    return Evaluation(**{f: getattr(ev, f)[k : k + 1] for f in Evaluation.__dataclass_fields__})
+
+
+def finished(state: GAState, config: GAConfig) -> str | None:
+    """Why the run stops after ``state`` ("generations", "stall"), or None."""
+    if state.generation >= config.generations:
+        return "generations"
+    if config.stall_generations is not None and state.stall >= config.stall_generations:
+        return "stall"
+    return None
+
+
+@dataclass
+class GAResult:
+    """A finished run: final state, every generation's summary, why it stopped."""
+
+    state: GAState
+    history: list[GenerationSummary]
+    stop_reason: str
+    seconds: float
+
+    @property
+    def best(self) -> GenerationSummary:
+        """The last summary (its best is the best of the run, by elitism)."""
+        return self.history[-1]
+
+
+def run(
+    config: GAConfig,
+    *,
+    on_generation: Callable[[GenerationSummary], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    state: GAState | None = None,
+) -> GAResult:
+    """Run (or resume from ``state``) until a stop criterion holds.
+
+    Parameters
+    ----------
+    config : GAConfig
+    on_generation : callable, optional
+        Called with each summary as it completes (progress, streaming).
+    should_stop : callable, optional
+        Checked between generations: cancellation.
+    state : GAState, optional
+        Resume from this state instead of starting at generation 0.
+    """
+    t0 = time.perf_counter()
+    history: list[GenerationSummary] = []
+    if state is None:
+        state, summ = initial_state(config)
+        history.append(summ)
+        if on_generation:
+            on_generation(summ)
+    reason = finished(state, config)
+    while reason is None:
+        if should_stop is not None and should_stop():
+            reason = "cancelled"
+            break
+        if config.time_limit_s is not None and time.perf_counter() - t0 > config.time_limit_s:
+            reason = "time_limit"
+            break
+        state, summ = step(state, config)
+        history.append(summ)
+        if on_generation:
+            on_generation(summ)
+        reason = finished(state, config)
+    return GAResult(
+        state=state, history=history, stop_reason=reason, seconds=time.perf_counter() - t0
+    )
