@@ -20,7 +20,8 @@ def _serve(args: argparse.Namespace) -> int:
     from app.main import create_app
     from app.settings import Settings
 
-    overrides = {k: v for k, v in (("host", args.host), ("port", args.port)) if v is not None}
+    pairs = (("host", args.host), ("port", args.port), ("db", args.db), ("workers", args.workers))
+    overrides = {k: v for k, v in pairs if v is not None}
     settings = Settings(**overrides)
     print(f"Suspension Studio on http://{settings.host}:{settings.port}", flush=True)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
@@ -99,6 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("serve", help="start the dashboard and the API")
     s.add_argument("--host", default=None, help="address to bind (default 127.0.0.1)")
     s.add_argument("--port", type=int, default=None, help="TCP port (default 8000)")
+    s.add_argument("--db", default=None, help="database URL (default sqlite:///var/studio.db)")
+    s.add_argument("--workers", type=int, default=None, help="GA worker processes (default: cores)")
     s.set_defaults(func=_serve)
     r = sub.add_parser("reproduce", help="the paper's tables computed by our engine")
     r.add_argument("--json", action="store_true", help="print JSON")

@@ -27,6 +27,7 @@ from core.params import DesignSpecs
 
 __all__ = [
     "ClosedLoop",
+    "ControllerKind",
     "StateFeedback",
     "closed_loop",
     "damping_from_overshoot",

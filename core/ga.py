@@ -96,7 +96,8 @@ class GAState:
     population : ndarray, shape (N, 5)
     fitness : ndarray, shape (N,)
     rng_state : dict
-        ``Generator.bit_generator.state`` (PCG64), JSON-serialisable.
+        ``Generator.bit_generator.state`` (PCG64); :meth:`to_json` writes its
+        128-bit integers as decimal strings.
     evaluations : int
         Fitness evaluations so far.
     best_so_far : float
@@ -120,7 +121,7 @@ class GAState:
             "generation": self.generation,
             "population": self.population.tolist(),
             "fitness": self.fitness.tolist(),
-            "rng_state": self.rng_state,
+            "rng_state": _rng_to_json(self.rng_state),
             "evaluations": self.evaluations,
             "best_so_far": self.best_so_far,
             "stall": self.stall,
@@ -133,11 +134,25 @@ class GAState:
             generation=int(d["generation"]),
             population=np.array(d["population"], dtype=float),
             fitness=np.array(d["fitness"], dtype=float),
-            rng_state=d["rng_state"],
+            rng_state=_rng_from_json(d["rng_state"]),
             evaluations=int(d["evaluations"]),
             best_so_far=float(d["best_so_far"]),
             stall=int(d["stall"]),
         )
+
+
+def _rng_to_json(state: dict[str, Any]) -> dict[str, Any]:
+    """PCG64's 128-bit integers as decimal strings: exact in any JSON reader."""
+    inner = state["state"]
+    return {
+        **state,
+        "state": {"state": str(inner["state"]), "inc": str(inner["inc"])},
+    }
+
+
+def _rng_from_json(state: dict[str, Any]) -> dict[str, Any]:
+    inner = state["state"]
+    return {**state, "state": {"state": int(inner["state"]), "inc": int(inner["inc"])}}
 
 
 def _rng(state: dict[str, Any]) -> np.random.Generator:

@@ -1,0 +1,33 @@
+"""Dependencies shared by the routes."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from app.runner import JobRunner
+from app.settings import Settings
+from app.store import Store
+
+__all__ = ["RunnerDep", "SettingsDep", "StoreDep"]
+
+
+def _store(request: Request) -> Store:
+    store: Store = request.app.state.store
+    return store
+
+
+def _runner(request: Request) -> JobRunner:
+    runner: JobRunner = request.app.state.runner
+    return runner
+
+
+def _settings(request: Request) -> Settings:
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+StoreDep = Annotated[Store, Depends(_store)]
+RunnerDep = Annotated[JobRunner, Depends(_runner)]
+SettingsDep = Annotated[Settings, Depends(_settings)]

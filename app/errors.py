@@ -1,0 +1,142 @@
+"""One JSON error shape for every error response.
+
+``{"error": {"status": 422, "code": "validation_error", "message": "...",
+"details": [{"loc": ["body", "params", "sprung_mass"], "msg": "..."}]}}``
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from app.store import StoreError
+
+__all__ = ["ApiError", "error_body", "install_error_handlers", "validation_details"]
+
+log = logging.getLogger("suspension_studio.api")
+
+_CODES = {
+    400: "bad_request",
+    401: "unauthorized",
+    403: "forbidden",
+    404: "not_found",
+    405: "method_not_allowed",
+    409: "conflict",
+    413: "payload_too_large",
+    415: "unsupported_media_type",
+    422: "validation_error",
+    429: "too_many_requests",
+    500: "internal_error",
+    503: "service_unavailable",
+}
+
+
+class ApiError(Exception):
+    """An error with a status, a code and a message for the client."""
+
+    def __init__(
+        self,
+        status: int,
+        message: str,
+        *,
+        code: str | None = None,
+        details: list[dict[str, Any]] | None = None,
+        headers: dict[str, str] | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+        self.code = code or _CODES.get(status, "error")
+        self.details = details or []
+        self.headers = headers or {}
+
+
+def error_body(
+    status: int, message: str, code: str | None = None, details: list[dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """The error shape."""
+    return {
+        "error": {
+            "status": status,
+            "code": code or _CODES.get(status, "error"),
+            "message": message,
+            "details": details or [],
+        }
+    }
+
+
+def validation_details(errors: Any, prefix: tuple[str | int, ...] = ()) -> list[dict[str, Any]]:
+    """pydantic errors as ``[{"loc", "msg", "type"}]`` with a location prefix."""
+    out = []
+    for e in errors:
+        loc = [*prefix, *e.get("loc", ())]
+        out.append(
+            {
+                "loc": [str(x) if not isinstance(x, int) else x for x in loc],
+                "msg": str(e.get("msg", "")),
+                "type": str(e.get("type", "")),
+            }
+        )
+    return out
+
+
+def _summary(details: list[dict[str, Any]]) -> str:
+    parts = []
+    for d in details[:5]:
+        where = ".".join(str(x) for x in d["loc"] if x not in ("body", "query", "path"))
+        parts.append(f"{where}: {d['msg']}" if where else d["msg"])
+    more = f" (+{len(details) - 5} more)" if len(details) > 5 else ""
+    return "; ".join(parts) + more
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Route every error through the one shape."""
+
+    @app.exception_handler(ApiError)
+    async def _api(_: Request, exc: ApiError) -> JSONResponse:
+        return JSONResponse(
+            error_body(exc.status, exc.message, exc.code, exc.details),
+            status_code=exc.status,
+            headers=exc.headers,
+        )
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+        details = validation_details(exc.errors())
+        return JSONResponse(error_body(422, _summary(details), details=details), status_code=422)
+
+    @app.exception_handler(ValidationError)
+    async def _pyd(_: Request, exc: ValidationError) -> JSONResponse:
+        details = validation_details(exc.errors(), ("body",))
+        return JSONResponse(error_body(422, _summary(details), details=details), status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return JSONResponse(
+            error_body(exc.status_code, str(exc.detail)),
+            status_code=exc.status_code,
+            headers=getattr(exc, "headers", None),
+        )
+
+    @app.exception_handler(StoreError)
+    async def _store(_: Request, exc: StoreError) -> JSONResponse:
+        log.error("store error: %s", exc)
+        return JSONResponse(error_body(503, str(exc)), status_code=503)
+
+    @app.exception_handler(ValueError)
+    async def _engine(_: Request, exc: ValueError) -> JSONResponse:
+        # the engine's typed errors (ModelError, DesignError, ...) are ValueErrors
+        return JSONResponse(error_body(422, str(exc), code="model_error"), status_code=422)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error")
+        return JSONResponse(
+            error_body(500, "internal error; the server log has the details"), status_code=500
+        )

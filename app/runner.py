@@ -1,0 +1,317 @@
+"""The asynchronous GA job runner.
+
+One asyncio task per job awaits ``loop.run_in_executor(executor, ga_step,
+...)`` generation by generation, so the event loop stays free while the
+numbers are crunched in worker processes. Each generation is written to the
+store (summary and checkpoint, one transaction) and only then published to
+the job's subscribers. Cancellation is a flag checked between generations.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import multiprocessing
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+from app import worker
+from app.store import Store, StoreError
+from core.ga_config import GAConfig
+
+__all__ = ["JobNotResumableError", "JobRunner", "QueueFullError", "make_executor"]
+
+log = logging.getLogger("suspension_studio.runner")
+
+
+class QueueFullError(RuntimeError):
+    """Too many jobs are waiting; retry after ``retry_after`` seconds."""
+
+    def __init__(self, retry_after: int, limit: int) -> None:
+        super().__init__(f"the job queue is full ({limit} waiting jobs)")
+        self.retry_after = retry_after
+        self.limit = limit
+
+
+class JobNotResumableError(RuntimeError):
+    """Resume was asked of a job that is not interrupted."""
+
+
+def make_executor(kind: str, workers: int) -> Executor:
+    """A process pool with the spawn context (default) or a thread pool."""
+    if kind == "thread":
+        return ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ga")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+@dataclass
+class _Live:
+    """In-memory state of a job that has a task in this process."""
+
+    task: asyncio.Task[None] | None = None
+    cancel: bool = False
+    running: bool = False
+    started: float = field(default_factory=time.monotonic)
+
+
+class JobRunner:
+    """Runs GA jobs, persists every generation, fans events out to subscribers.
+
+    Parameters
+    ----------
+    store : Store
+    executor_factory : callable
+        Builds the executor (again, if a worker process dies).
+    max_running : int
+        Jobs computing at once.
+    max_queued : int
+        Jobs allowed to wait; beyond it :meth:`submit` raises :class:`QueueFullError`.
+    subscriber_queue : int
+        Events buffered per subscriber (drop-oldest; the store is the replay log).
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        executor_factory: Callable[[], Executor],
+        *,
+        max_running: int,
+        max_queued: int,
+        subscriber_queue: int = 256,
+    ) -> None:
+        self.store = store
+        self._factory = executor_factory
+        self._executor: Executor | None = None
+        self._slots = asyncio.Semaphore(max_running)
+        self.max_running = max_running
+        self.max_queued = max_queued
+        self._queue_len = subscriber_queue
+        self._live: dict[str, _Live] = {}
+        self._subs: dict[str, set[asyncio.Queue[dict[str, Any]]]] = {}
+        self._queued = 0
+        self._mean_job_s = 5.0
+
+    # lifecycle ---------------------------------------------------------------
+    async def start(self) -> list[str]:
+        """Mark jobs left from a previous process interrupted; start the pool."""
+        interrupted = await asyncio.to_thread(self.store.mark_interrupted)
+        self._executor = self._factory()
+        loop = asyncio.get_running_loop()
+        # warm the workers in the background: imports and caches take a second
+        for _ in range(self.max_running):
+            loop.run_in_executor(self._executor, worker.warm_up)
+        return interrupted
+
+    async def stop(self) -> None:
+        """Cancel job tasks (they stay resumable) and shut the pool down."""
+        tasks = [lv.task for lv in self._live.values() if lv.task is not None]
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
+
+    @property
+    def queued(self) -> int:
+        """Jobs waiting for a slot."""
+        return self._queued
+
+    # API ---------------------------------------------------------------------
+    async def submit(self, config: GAConfig) -> str:
+        """Queue a new job; returns its id."""
+        self._check_queue()
+        job_id = await asyncio.to_thread(
+            self.store.create_job,
+            config.model_dump(mode="json"),
+            seed=config.seed,
+            vehicle=config.vehicle,
+        )
+        self._launch(job_id, config, state=None)
+        return job_id
+
+    def _check_queue(self) -> None:
+        if self._queued >= self.max_queued:
+            wait = max(1, round(self._mean_job_s * (self._queued / self.max_running)))
+            raise QueueFullError(wait, self.max_queued)
+
+    async def resume(self, job_id: str) -> None:
+        """Continue an interrupted job from its last checkpoint."""
+        job = await asyncio.to_thread(self.store.get_job, job_id)
+        if job is None:
+            raise KeyError(job_id)
+        if job["status"] != "interrupted" or job_id in self._live:
+            raise JobNotResumableError(
+                f"job {job_id} is {job['status']}; only an interrupted job can be resumed"
+            )
+        self._check_queue()
+        config = GAConfig.model_validate(job["config"])
+        ck = await asyncio.to_thread(self.store.checkpoint, job_id)
+        await asyncio.to_thread(self.store.set_status, job_id, "queued")
+        self._launch(job_id, config, state=None if ck is None else ck["state"])
+
+    def cancel(self, job_id: str) -> bool:
+        """Ask a queued or running job to stop; False if it is not live here."""
+        live = self._live.get(job_id)
+        if live is None:
+            return False
+        live.cancel = True
+        if not live.running and live.task is not None:
+            live.task.cancel()  # still waiting for a slot: stop now
+        return True
+
+    def subscribe(self, job_id: str) -> asyncio.Queue[dict[str, Any]]:
+        """A bounded queue of this job's future events."""
+        q: asyncio.Queue[dict[str, Any]] = asyncio.Queue(self._queue_len)
+        self._subs.setdefault(job_id, set()).add(q)
+        return q
+
+    def unsubscribe(self, job_id: str, q: asyncio.Queue[dict[str, Any]]) -> None:
+        """Forget a subscriber."""
+        subs = self._subs.get(job_id)
+        if subs is not None:
+            subs.discard(q)
+            if not subs:
+                del self._subs[job_id]
+
+    def subscriber_count(self, job_id: str | None = None) -> int:
+        """Subscribers of one job, or of all jobs."""
+        if job_id is not None:
+            return len(self._subs.get(job_id, ()))
+        return sum(len(s) for s in self._subs.values())
+
+    def is_live(self, job_id: str) -> bool:
+        """The job has a task in this process (queued or running)."""
+        return job_id in self._live
+
+    # internals ---------------------------------------------------------------
+    def _publish(self, job_id: str, event: dict[str, Any]) -> None:
+        for q in list(self._subs.get(job_id, ())):
+            if q.full():
+                # drop the oldest: the subscriber replays what it missed from the store
+                with contextlib.suppress(asyncio.QueueEmpty):
+                    q.get_nowait()
+            q.put_nowait(event)
+
+    def _launch(self, job_id: str, config: GAConfig, state: dict[str, Any] | None) -> None:
+        live = _Live()
+        self._live[job_id] = live
+        self._queued += 1
+        live.task = asyncio.get_running_loop().create_task(self._run(job_id, config, state, live))
+
+    async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
+        loop = asyncio.get_running_loop()
+        if self._executor is None:
+            self._executor = self._factory()
+        try:
+            return await loop.run_in_executor(self._executor, fn, *args)
+        except BrokenProcessPool:
+            # a worker died: this call fails, the next one gets a fresh pool
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = self._factory()
+            raise
+
+    async def _run(
+        self, job_id: str, config: GAConfig, state: dict[str, Any] | None, live: _Live
+    ) -> None:
+        cfg_json = config.model_dump_json()
+        status, reason, error, last = "failed", None, None, None
+        acquired = False
+        try:
+            await self._slots.acquire()
+            acquired = True
+            self._queued -= 1
+            live.running = True
+            if live.cancel:
+                status, reason = "cancelled", "cancelled"
+                return
+            await asyncio.to_thread(self.store.set_status, job_id, "running")
+            t0 = time.monotonic()
+            if state is None:
+                state, last, reason = await self._call(worker.ga_initial, cfg_json)
+                await self._record(job_id, last, state)
+            while reason is None:
+                if live.cancel:
+                    reason = "cancelled"
+                    break
+                if config.time_limit_s is not None and time.monotonic() - t0 > config.time_limit_s:
+                    reason = "time_limit"
+                    break
+                state, last, reason = await self._call(worker.ga_step, cfg_json, state)
+                await self._record(job_id, last, state)
+            status = "cancelled" if reason == "cancelled" else "done"
+            self._mean_job_s = 0.8 * self._mean_job_s + 0.2 * (time.monotonic() - t0)
+        except asyncio.CancelledError:
+            if live.cancel:  # cancelled by the user while queued
+                status, reason = "cancelled", "cancelled"
+            else:  # the server is stopping: the job stays resumable
+                status, reason = "interrupted", "server stopped"
+                raise
+        except BrokenProcessPool:
+            status, error = "failed", "a worker process died during the generation"
+        except StoreError as exc:
+            status, error = "failed", str(exc)
+        except Exception as exc:
+            log.exception("job %s failed", job_id)
+            status, error = "failed", f"{exc.__class__.__name__}: {exc}"
+        finally:
+            if not acquired:
+                self._queued -= 1
+            else:
+                self._slots.release()
+            self._live.pop(job_id, None)
+            await self._finish(job_id, status, reason, error, last)
+
+    async def _record(self, job_id: str, summary: dict[str, Any], state: dict[str, Any]) -> None:
+        completed = time.time()
+        await asyncio.to_thread(self.store.save_generation, job_id, summary, state)
+        self._publish(
+            job_id,
+            {
+                "type": "generation",
+                "generation": summary["generation"],
+                "summary": summary,
+                "completed_at": completed,  # wall clock when the worker returned (live only)
+            },
+        )
+
+    async def _finish(
+        self,
+        job_id: str,
+        status: str,
+        reason: str | None,
+        error: str | None,
+        last: dict[str, Any] | None,
+    ) -> None:
+        if last is None:
+            stored = await asyncio.to_thread(self.store.generations_since, job_id, 0)
+            last = stored[-1] if stored else None
+        result = None if last is None else {"best": last}
+        try:
+            await asyncio.shield(
+                asyncio.to_thread(
+                    self.store.set_status,
+                    job_id,
+                    status,
+                    stop_reason=reason,
+                    error=error,
+                    result=result,
+                )
+            )
+        except StoreError as exc:  # keep the server up; the status stays as it was
+            log.error("job %s: cannot record status %s: %s", job_id, status, exc)
+        self._publish(
+            job_id,
+            {
+                "type": "terminal",
+                "status": status,
+                "stop_reason": reason,
+                "error": error,
+                "result": result,
+            },
+        )
