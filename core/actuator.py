@@ -1,0 +1,540 @@
+"""Actuator demand (force and power) and force saturation.
+
+Power is ``P = f_a * d(working space)/dt``: the actuator pushes ``+f_a``
+on the body and ``-f_a`` on the axle, so ``P > 0`` when it delivers energy
+to the suspension (motoring) and ``P < 0`` when it absorbs it.
+
+A force limit ``|u| <= L`` makes the loop nonlinear. :func:`simulate_saturated`
+first simulates the linear closed loop exactly (as
+:func:`core.response.simulate`); up to the first sample where the commanded
+force exceeds ``L`` that *is* the limited response. From the sample before
+it, the state is stepped one sample at a time:
+
+- while the force command is within the limit at both ends of a step, the
+  step is the closed loop's exact first-order-hold step (the linear
+  discretisation, unchanged);
+- otherwise the step is the open-loop plant's exact first-order-hold step
+  with the applied force ``u = clip(-K x, -L, L)`` linear between its value
+  at the start and a predicted value at the end (predictor: the force held;
+  corrector: the force at the predicted end state). While the force stays
+  on the limit it is constant and the step is exact; only the steps that
+  enter or leave saturation carry an ``O(dt^2)`` error.
+
+So a limit the force never reaches gives exactly the linear result, and a
+limit that is reached gives a second-order accurate solution of the
+saturated system. The limit is checked at the samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from core.comfort import weight_wk, weighted_rms
+from core.design import StateFeedback, closed_loop
+from core.errors import ScenarioError, SimulationError
+from core.metrics import rms, step_metrics
+from core.model import StateSpaceModel
+from core.params import CostWeights, StepRoad, TimeGrid
+from core.response import COST_OUTPUTS, Response, cost_weight_vector, dc_gain
+from core.sensitivity import AnyRoad, gain_of, road_samples
+from core.simulate import discretize_foh, simulate_batch
+
+__all__ = [
+    "COMPARED_METRICS",
+    "ActuatorDemand",
+    "SaturatedResponse",
+    "SaturationReport",
+    "actuator_demand",
+    "demand_of_response",
+    "saturation_study",
+    "simulate_saturated",
+]
+
+Array = npt.NDArray[np.float64]
+
+#: Largest force limit accepted [N].
+MAX_FORCE_LIMIT = 1e9
+
+#: Metrics compared with and without the limit, and what each is.
+COMPARED_METRICS: dict[str, str] = {
+    "overshoot_pct": "Mp of the body position over its final value [%] (step only)",
+    "settling_time_s": "2 % settling time of the body position [s] (step only)",
+    "steady_state_error_pct": "steady-state error of the body position [%] (step only)",
+    "cost_j_horizon": "J (eq. 11) over the simulated horizon, deviations from the final "
+    "steady state on a step [s]",
+    "body_accel_m_s2_rms": "RMS body acceleration, unweighted [m/s^2]",
+    "body_accel_wk_rms_m_s2": "weighted RMS body acceleration (ISO 2631-1 Wk) [m/s^2]",
+    "working_space_m_peak": "peak |working space| [m]",
+    "tyre_deflection_m_peak": "peak |tyre deflection| (front) [m]",
+    "force_n_peak": "peak |actuator force| [N]",
+    "force_n_rms": "RMS actuator force [N]",
+    "power_w_peak": "peak |actuator power| [W]",
+}
+
+
+@dataclass(frozen=True)
+class ActuatorDemand:
+    """Force and power an actuator must deliver over a response.
+
+    Attributes
+    ----------
+    force_peak_n, force_rms_n : float
+    power_peak_w : float
+        ``max |P|``.
+    power_rms_w : float
+    power_mean_w : float
+        Mean of ``P`` (net; > 0: the actuator supplies energy on average).
+    power_mean_positive_w : float
+        Mean of ``max(P, 0)``: the average power it must supply.
+    energy_supplied_j, energy_absorbed_j : float
+        ``int max(P, 0) dt`` and ``int max(-P, 0) dt``.
+    """
+
+    force_peak_n: float
+    force_rms_n: float
+    power_peak_w: float
+    power_rms_w: float
+    power_mean_w: float
+    power_mean_positive_w: float
+    energy_supplied_j: float
+    energy_absorbed_j: float
+
+    def to_json(self) -> dict[str, float]:
+        """Plain dict."""
+        return {
+            "force_peak_n": self.force_peak_n,
+            "force_rms_n": self.force_rms_n,
+            "power_peak_w": self.power_peak_w,
+            "power_rms_w": self.power_rms_w,
+            "power_mean_w": self.power_mean_w,
+            "power_mean_positive_w": self.power_mean_positive_w,
+            "energy_supplied_j": self.energy_supplied_j,
+            "energy_absorbed_j": self.energy_absorbed_j,
+        }
+
+
+def actuator_demand(
+    force_n: npt.ArrayLike, working_space_rate_m_s: npt.ArrayLike, dt: float
+) -> ActuatorDemand:
+    """Force and power figures from sampled force and working-space rate.
+
+    Parameters
+    ----------
+    force_n, working_space_rate_m_s : array_like, shape (T,)
+        On the grid ``t_k = k dt``.
+    dt : float
+        Sample interval [s].
+
+    Raises
+    ------
+    ScenarioError
+        Signals of different or too short lengths, non-finite samples, bad ``dt``.
+
+    Examples
+    --------
+    >>> d = actuator_demand([0.0, 100.0, 100.0], [1.0, 1.0, -1.0], 0.1)
+    >>> d.force_peak_n, d.power_peak_w
+    (100.0, 100.0)
+    """
+    f = np.asarray(force_n, dtype=float).reshape(-1)
+    v = np.asarray(working_space_rate_m_s, dtype=float).reshape(-1)
+    if f.shape != v.shape or f.size < 2:
+        raise ScenarioError("force_n and working_space_rate_m_s need the same length, >= 2")
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(v))):
+        raise ScenarioError("force_n and working_space_rate_m_s must be finite")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ScenarioError(f"dt must be finite and > 0 s, got {dt}")
+    p = f * v
+    duration = dt * (f.size - 1)
+    sup = float(np.trapezoid(np.maximum(p, 0.0), dx=dt))
+    return ActuatorDemand(
+        force_peak_n=float(np.max(np.abs(f))),
+        force_rms_n=float(rms(f, dt)),
+        power_peak_w=float(np.max(np.abs(p))),
+        power_rms_w=float(rms(p, dt)),
+        power_mean_w=float(np.trapezoid(p, dx=dt) / duration),
+        power_mean_positive_w=sup / duration,
+        energy_supplied_j=sup,
+        energy_absorbed_j=float(np.trapezoid(np.maximum(-p, 0.0), dx=dt)),
+    )
+
+
+def demand_of_response(response: Response) -> ActuatorDemand:
+    """:func:`actuator_demand` of a :class:`core.response.Response`."""
+    dt = float(response.t[1] - response.t[0])
+    return actuator_demand(
+        response.outputs["actuator_force"], response.outputs["working_space_rate"], dt
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class SaturatedResponse:
+    """Time series of a simulation with a force limit.
+
+    Attributes
+    ----------
+    t : ndarray (T,)
+    road : ndarray (T, m)
+    outputs : dict of str to ndarray (T,)
+        Every model output, the actuator force being the applied (limited) one.
+    units : dict of str to str
+    force_limit_n : float
+    commanded_force_n : ndarray (T,)
+        ``-K x`` before the limit.
+    saturated : ndarray of bool (T,)
+        Samples where the command exceeds the limit.
+    first_saturation_s : float or None
+        The first sample at which the linear response's force exceeds the
+        limit: from there on the limited response differs. ``None`` when the
+        limit is never reached (the result is then the linear simulation,
+        exactly).
+    final_state : ndarray (n,)
+        Shifted state ``x~`` at the last sample.
+    """
+
+    t: Array
+    road: Array
+    outputs: dict[str, Array]
+    units: dict[str, str]
+    force_limit_n: float
+    commanded_force_n: Array
+    saturated: npt.NDArray[np.bool_]
+    first_saturation_s: float | None
+    final_state: Array
+
+    @property
+    def fraction_saturated(self) -> float:
+        """Share of the samples on the limit."""
+        return float(np.mean(self.saturated))
+
+    def to_json(self) -> dict[str, object]:
+        """Plain dict: the time series as lists."""
+        return {
+            "t": self.t.tolist(),
+            "road": self.road.tolist(),
+            "outputs": {k: v.tolist() for k, v in self.outputs.items()},
+            "units": dict(self.units),
+            "force_limit_n": self.force_limit_n,
+            "commanded_force_n": self.commanded_force_n.tolist(),
+            "saturated": [bool(s) for s in self.saturated],
+            "fraction_saturated": self.fraction_saturated,
+            "first_saturation_s": self.first_saturation_s,
+        }
+
+
+def _check_limit(force_limit_n: float) -> float:
+    if not (math.isfinite(force_limit_n) and 0 < force_limit_n <= MAX_FORCE_LIMIT):
+        raise ScenarioError(
+            f"force_limit_n must be in (0, {MAX_FORCE_LIMIT:g}] N, got {force_limit_n}"
+        )
+    return float(force_limit_n)
+
+
+def _step_limited(
+    model: StateSpaceModel,
+    K: Array,
+    w: Array,
+    dt: float,
+    limit: float,
+    k_start: int,
+    x_start: Array,
+) -> Array:
+    """States ``x~[k]`` for ``k >= k_start`` (rows), stepped as the module explains."""
+    cl = closed_loop(model, K)
+    Bo = np.hstack([model.B_u, model.B_w_shifted])
+    Ad_c, Bd0_c, Bd1_c = (a[0] for a in discretize_foh(cl.A[None], cl.B[None], dt))
+    Ad_o, Bd0_o, Bd1_o = (a[0] for a in discretize_foh(model.A[None], Bo[None], dt))
+    ws = w[k_start:]
+    T = ws.shape[0]
+    g_cl = ws[:-1] @ Bd0_c.T + ws[1:] @ Bd1_c.T
+    g_ol = ws[:-1] @ Bd0_o[:, 1:].T + ws[1:] @ Bd1_o[:, 1:].T
+    b0, b1 = Bd0_o[:, 0], Bd1_o[:, 0]
+    k_row = K[0]
+    kw = ws @ (K @ model.B_wd)[0]  # K B_wd w at every sample
+    X = np.empty((T, x_start.size))
+    x = np.array(x_start, dtype=float)
+    X[0] = x
+    for k in range(T - 1):
+        uc = -(k_row @ x) - kw[k]
+        if abs(uc) <= limit:
+            xp = Ad_c @ x + g_cl[k]
+            if abs(-(k_row @ xp) - kw[k + 1]) <= limit:
+                x = xp
+                X[k + 1] = x
+                continue
+        u0 = min(max(uc, -limit), limit)
+        xo = Ad_o @ x + g_ol[k]
+        xp = xo + (b0 + b1) * u0
+        u1 = min(max(-(k_row @ xp) - kw[k + 1], -limit), limit)
+        x = xo + b0 * u0 + b1 * u1
+        X[k + 1] = x
+    return X
+
+
+def simulate_saturated(
+    model: StateSpaceModel,
+    controller: StateFeedback | npt.ArrayLike,
+    road: AnyRoad,
+    grid: TimeGrid,
+    *,
+    force_limit_n: float,
+    max_abs: float = 1e12,
+) -> SaturatedResponse:
+    """Simulate ``u = clip(-K x, -L, L)`` on ``road``.
+
+    Parameters
+    ----------
+    model : StateSpaceModel
+    controller : StateFeedback or array_like (1, n)
+    road : StepRoad | BumpRoad | HalfCosineBump | ISO8608Road
+    grid : TimeGrid
+    force_limit_n : float
+        The actuator's force limit ``L`` [N], > 0.
+    max_abs : float
+        A state larger than this is reported as a divergence.
+
+    Returns
+    -------
+    SaturatedResponse
+
+    Raises
+    ------
+    ScenarioError
+        A bad limit or gain.
+    SimulationError
+        The response diverged.
+    """
+    limit = _check_limit(force_limit_n)
+    K = gain_of(model, controller)
+    cl = closed_loop(model, K)
+    t: Array = np.arange(grid.n_points, dtype=np.float64) * np.float64(grid.dt_s)
+    w = road_samples(road, t, model.axle_positions_m)
+    n, p = model.n_states, len(model.output_names)
+    iu = model.output_index("actuator_force")
+    C_aug = np.vstack([cl.C, np.eye(n)])
+    D_aug = np.vstack([cl.D, np.zeros((n, w.shape[1]))])
+    try:
+        Y = simulate_batch(cl.A[None], cl.B[None], C_aug[None], D_aug[None], w, grid.dt_s)[0]
+    except SimulationError:
+        Y = None  # the linear loop diverges: the limit may still bound it, step from t = 0
+    Ylin = Y[:p] if Y is not None else np.zeros((p, t.size))
+    Xlin = Y[p:].T if Y is not None else np.zeros((t.size, n))
+    over = np.flatnonzero(np.abs(Ylin[iu]) > limit) if Y is not None else np.zeros(1, np.int64)
+    if over.size == 0:
+        outputs = dict(zip(model.output_names, Ylin, strict=True))
+        command = Ylin[iu].copy()
+        x_end = Xlin[-1]
+        first = None
+    else:
+        k_s = max(int(over[0]) - 1, 0)
+        x0 = Xlin[k_s] if over[0] > 0 else np.zeros(n)
+        Xs = _step_limited(model, K, w, grid.dt_s, limit, k_s, x0)
+        peak = float(np.max(np.abs(Xs)))
+        if not peak <= max_abs:
+            raise SimulationError(f"the limited response diverged (|x| > {max_abs:g})")
+        ws = w[k_s:]
+        cmd = -(Xs @ K[0]) - ws @ (K @ model.B_wd)[0]
+        u = np.clip(cmd, -limit, limit)
+        Ys = Xs @ model.C.T + np.outer(u, model.D_u[:, 0]) + ws @ model.D_w_shifted.T
+        Yall = np.concatenate([Ylin[:, :k_s], Ys.T], axis=1)
+        outputs = dict(zip(model.output_names, Yall, strict=True))
+        command = np.concatenate([Ylin[iu, :k_s], cmd])
+        x_end = Xs[-1]
+        hit = np.flatnonzero(np.abs(command) > limit)
+        first = float(t[over[0]]) if Y is not None else (float(t[hit[0]]) if hit.size else None)
+    return SaturatedResponse(
+        t=t,
+        road=w,
+        outputs=outputs,
+        units=dict(zip(model.output_names, model.output_units, strict=True)),
+        force_limit_n=limit,
+        commanded_force_n=command,
+        saturated=np.abs(command) > limit,
+        first_saturation_s=first,
+        final_state=np.asarray(x_end, dtype=float),
+    )
+
+
+def _final_outputs(
+    model: StateSpaceModel, K: Array, w_end: Array, limit: float | None
+) -> Array | None:
+    """Steady-state outputs for a constant road, with the limit if it binds.
+
+    ``None`` when the limited steady state is not consistent (the force
+    would leave the limit there).
+    """
+    cl = closed_loop(model, K)
+    y_lin = dc_gain(cl) @ w_end
+    iu = model.output_index("actuator_force")
+    if limit is None or abs(y_lin[iu]) <= limit:
+        out: Array = y_lin
+        return out
+    u = math.copysign(limit, y_lin[iu])
+    x = -np.linalg.solve(model.A, model.B_u[:, 0] * u + model.B_w_shifted @ w_end)
+    cmd = -float(K[0] @ (x + model.B_wd @ w_end))
+    if abs(cmd) < limit or math.copysign(1.0, cmd) != math.copysign(1.0, u):
+        return None
+    y: Array = model.C @ x + model.D_u[:, 0] * u + model.D_w_shifted @ w_end
+    return y
+
+
+def _metrics(
+    model: StateSpaceModel,
+    outputs: dict[str, Array],
+    t: Array,
+    road: AnyRoad,
+    y_final: Array | None,
+    weights: CostWeights,
+) -> dict[str, float | None]:
+    dt = float(t[1] - t[0])
+    out: dict[str, float | None] = dict.fromkeys(COMPARED_METRICS)
+    yb = outputs["body_position"]
+    wv = cost_weight_vector(weights)
+    dev = {n: outputs[n].copy() for n in COST_OUTPUTS}
+    if isinstance(road, StepRoad) and y_final is not None:
+        ib = model.output_index("body_position")
+        sm = step_metrics(t, yb[None], y_final[[ib]], road.amplitude_m)
+        ts = float(sm.settling_time_s[0])
+        out["overshoot_pct"] = float(sm.overshoot_pct[0])
+        out["settling_time_s"] = ts if math.isfinite(ts) else None
+        out["steady_state_error_pct"] = float(sm.steady_state_error_pct[0])
+        for n in COST_OUTPUTS:
+            dev[n] = dev[n] - y_final[model.output_index(n)]
+    integrand = sum(wi * dev[n] ** 2 for wi, n in zip(wv, COST_OUTPUTS, strict=True))
+    out["cost_j_horizon"] = float(np.trapezoid(integrand, dx=dt))
+    acc = outputs["body_acceleration"]
+    out["body_accel_m_s2_rms"] = float(rms(acc, dt))
+    out["body_accel_wk_rms_m_s2"] = weighted_rms(weight_wk(acc, dt), dt)
+    out["working_space_m_peak"] = float(np.max(np.abs(outputs["working_space"])))
+    out["tyre_deflection_m_peak"] = float(np.max(np.abs(outputs["tyre_deflection"])))
+    f = outputs["actuator_force"]
+    out["force_n_peak"] = float(np.max(np.abs(f)))
+    out["force_n_rms"] = float(rms(f, dt))
+    out["power_w_peak"] = float(np.max(np.abs(f * outputs["working_space_rate"])))
+    return out
+
+
+@dataclass(frozen=True)
+class SaturationReport:
+    """What a force limit does to a design.
+
+    Attributes
+    ----------
+    force_limit_n : float
+    linear, limited : dict of str to float or None
+        :data:`COMPARED_METRICS` without and with the limit (``None``: not
+        applicable or not settled on the horizon).
+    change : dict of str to float or None
+        ``limited - linear``.
+    change_pct : dict of str to float or None
+        ``100 (limited - linear) / |linear|``.
+    demand_linear, demand_limited : ActuatorDemand
+    fraction_saturated : float
+    first_saturation_s : float or None
+    notes : list of str
+    """
+
+    force_limit_n: float
+    linear: dict[str, float | None]
+    limited: dict[str, float | None]
+    change: dict[str, float | None]
+    change_pct: dict[str, float | None]
+    demand_linear: ActuatorDemand
+    demand_limited: ActuatorDemand
+    fraction_saturated: float
+    first_saturation_s: float | None
+    notes: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, object]:
+        """Plain dict."""
+        return {
+            "force_limit_n": self.force_limit_n,
+            "linear": dict(self.linear),
+            "limited": dict(self.limited),
+            "change": dict(self.change),
+            "change_pct": dict(self.change_pct),
+            "labels": dict(COMPARED_METRICS),
+            "demand_linear": self.demand_linear.to_json(),
+            "demand_limited": self.demand_limited.to_json(),
+            "fraction_saturated": self.fraction_saturated,
+            "first_saturation_s": self.first_saturation_s,
+            "notes": list(self.notes),
+        }
+
+
+def saturation_study(
+    model: StateSpaceModel,
+    controller: StateFeedback | npt.ArrayLike,
+    road: AnyRoad,
+    grid: TimeGrid,
+    *,
+    force_limit_n: float,
+    weights: CostWeights | None = None,
+) -> SaturationReport:
+    """Metrics of a design with and without a force limit, and the degradation.
+
+    Both responses are scored by the same code on the same horizon (J over
+    the horizon, not the closed-form infinite-horizon J of
+    :func:`core.response.simulate`). On a step the final value of the
+    limited loop is its own steady state: the linear one when the steady
+    force is within the limit, else the plant's under the limit force.
+
+    Parameters
+    ----------
+    model, controller, road, grid
+        As :func:`simulate_saturated`.
+    force_limit_n : float
+        The limit [N].
+    weights : CostWeights, optional
+        Evaluation weights of J.
+
+    Returns
+    -------
+    SaturationReport
+    """
+    weights = weights or CostWeights()
+    K = gain_of(model, controller)
+    limited = simulate_saturated(model, K, road, grid, force_limit_n=force_limit_n)
+    cl = closed_loop(model, K)
+    notes: list[str] = []
+    stable = bool(np.all(np.linalg.eigvals(cl.A).real < 0))
+    if not stable:
+        raise ScenarioError("the linear closed loop is unstable: there is nothing to compare")
+    w, t = limited.road, limited.t
+    Y = simulate_batch(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, grid.dt_s)[0]
+    lin_out = dict(zip(model.output_names, Y, strict=True))
+    w_end = w[-1]
+    y_lin_final = _final_outputs(model, K, w_end, None)
+    y_lim_final = _final_outputs(model, K, w_end, limited.force_limit_n)
+    if isinstance(road, StepRoad) and y_lim_final is None:
+        notes.append("the limited loop has no consistent steady state: no step metrics")
+    m_lin = _metrics(model, lin_out, t, road, y_lin_final, weights)
+    m_lim = _metrics(model, limited.outputs, t, road, y_lim_final, weights)
+    change: dict[str, float | None] = {}
+    change_pct: dict[str, float | None] = {}
+    for k in COMPARED_METRICS:
+        a, b = m_lin[k], m_lim[k]
+        change[k] = None if a is None or b is None else b - a
+        change_pct[k] = None if a is None or b is None or a == 0 else 100.0 * (b - a) / abs(a)
+    if limited.first_saturation_s is None:
+        notes.append("the force never reaches the limit: the limited response is the linear one")
+    return SaturationReport(
+        force_limit_n=limited.force_limit_n,
+        linear=m_lin,
+        limited=m_lim,
+        change=change,
+        change_pct=change_pct,
+        demand_linear=actuator_demand(
+            lin_out["actuator_force"], lin_out["working_space_rate"], grid.dt_s
+        ),
+        demand_limited=actuator_demand(
+            limited.outputs["actuator_force"], limited.outputs["working_space_rate"], grid.dt_s
+        ),
+        fraction_saturated=limited.fraction_saturated,
+        first_saturation_s=limited.first_saturation_s,
+        notes=notes,
+    )
