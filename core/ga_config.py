@@ -72,6 +72,11 @@ class ConstraintSettings(_Settings):
     rms_accel_limit_m_s2: float = Field(
         default=0.315, gt=0, le=100, description="F1: RMS body acceleration limit [m/s^2]"
     )
+    comfort_measure: Literal["rms", "wk_rms"] = Field(
+        default="rms",
+        description="F1 on the plain RMS (the paper, eq. 14) or on the ISO 2631-1 Wk-weighted "
+        "RMS (what the 0.315 m/s^2 band edge is stated for)",
+    )
     working_space_limit_m: float = Field(
         default=0.127, gt=0, le=5, description="F2: peak working space limit [m]"
     )

@@ -4,7 +4,8 @@
 
 - J: the fixed-weight evaluation cost of eq. (11) (:class:`CostWeights`),
   not the design weights the GA chooses (paper-notes 7);
-- F1 = RMS body acceleration - limit (eq. 14);
+- F1 = RMS body acceleration - limit (eq. 14); plain RMS as in the paper, or
+  the ISO 2631-1 Wk-weighted RMS (``ConstraintSettings.comfort_measure``);
 - F2 = peak suspension working space - limit (eq. 15);
 - F3 = Re(dominant closed-loop pole) - bound (eq. 16 as meant, paper-notes 5);
   modes the actuator cannot move are left out;
@@ -29,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.batch_lqr import lqr_batch
+from core.comfort import weight_wk
 from core.design import stack_closed_loops
 from core.ga_config import GAConfig, GAScenario
 from core.metrics import quadratic_cost_from_state, rms, step_metrics
@@ -221,7 +223,10 @@ def _terms(
             # finite horizon on the road
             Yc = Y[:, _cost_rows_in_sim(p)]
             J[idx] = np.trapezoid(np.tensordot(wv, Yc**2, axes=(0, 1)), dx=p.scenario.dt_s, axis=1)
-        rms_acc[idx] = rms(Y[:, 1], p.scenario.dt_s) * p.comfort_factor
+        acc = Y[:, 1]
+        if cfg.constraints.comfort_measure == "wk_rms":
+            acc = weight_wk(np.ascontiguousarray(acc), p.scenario.dt_s)
+        rms_acc[idx] = rms(acc, p.scenario.dt_s) * p.comfort_factor
         ws_pk[idx] = np.max(np.abs(Y[:, 2]), axis=1) * p.comfort_factor
     dom = np.where(ok, _dominant_real(p, poles), np.nan)
     F = np.stack(

@@ -209,7 +209,10 @@ class DesignSpecs(_Params):
         ge=0, le=100, description="Steady-state error of the body position [%]"
     )
     rms_body_accel_m_s2: float = Field(
-        gt=0, le=100, description="RMS body acceleration limit (ISO 2631 comfort) [m/s^2]"
+        gt=0,
+        le=100,
+        description="RMS body acceleration limit (0.315: the ISO 2631 'not uncomfortable' band "
+        "edge, stated for the Wk-weighted RMS) [m/s^2]",
     )
     working_space_m: float = Field(gt=0, le=5, description="Peak suspension working space [m]")
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from core.comfort import weight_wk, weighted_rms
 from core.design import ClosedLoop, StateFeedback, closed_loop
 from core.metrics import quadratic_cost_from_state, rms, step_metrics
 from core.model import StateSpaceModel
@@ -160,6 +161,10 @@ def simulate(
 
     stat("body_position", "body_position_m")
     stat("body_acceleration", "body_accel_m_s2")
+    # ISO 2631-1: the frequency-weighted RMS (Wk) is what the comfort bands are
+    # stated for; the plain RMS above is reported beside it, each named truthfully
+    a_w = weight_wk(outputs["body_acceleration"], grid.dt_s)
+    metrics["body_accel_wk_rms_m_s2"] = weighted_rms(a_w, grid.dt_s)
     stat("actuator_force", "force_n")
     ws = [n for n in model.output_names if n.startswith("working_space") and "rate" not in n]
     for n in ws:

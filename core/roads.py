@@ -13,12 +13,13 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from core.iso8608 import ISO8608Road, axle_roads
 from core.params import BumpRoad, HalfCosineBump, StepRoad
 
 __all__ = ["Road", "road_profile"]
 
 Array = npt.NDArray[np.float64]
-Road = StepRoad | BumpRoad | HalfCosineBump
+Road = StepRoad | BumpRoad | HalfCosineBump | ISO8608Road
 
 
 def road_profile(road: Road, t: Array, axle_positions_m: Sequence[float]) -> Array:
@@ -26,7 +27,7 @@ def road_profile(road: Road, t: Array, axle_positions_m: Sequence[float]) -> Arr
 
     Parameters
     ----------
-    road : StepRoad | BumpRoad | HalfCosineBump
+    road : StepRoad | BumpRoad | HalfCosineBump | ISO8608Road
     t : ndarray, shape (T,)
         Time grid [s].
     axle_positions_m : sequence of float
@@ -41,9 +42,12 @@ def road_profile(road: Road, t: Array, axle_positions_m: Sequence[float]) -> Arr
     A :class:`StepRoad` rises under every axle at t = 0 (just before the
     first sample): the paper's unit step test, a heave step for the
     half-car. The bumps are flat before an axle reaches ``start_m`` and
-    after the last period.
+    after the last period. An :class:`~core.iso8608.ISO8608Road` is the same
+    random profile under every axle, delayed by the wheelbase.
     """
     x = np.asarray(axle_positions_m, dtype=float)
+    if isinstance(road, ISO8608Road):
+        return axle_roads(road, t, axle_positions_m)
     if isinstance(road, StepRoad):
         return np.full((t.size, x.size), road.amplitude_m)
     # distance travelled on the bump by each axle: v t - (d - x_i)

@@ -200,3 +200,25 @@ def test_config_validation_names_the_field() -> None:
         ValidationError, match=r"gene_lower\[1\] = 5.0 exceeds gene_upper\[1\] = 1.0"
     ):
         GAConfig(gene_lower=(0, 5, 0, 0, 1), gene_upper=(1, 1, 1, 1, 1))
+
+
+def test_comfort_constraint_on_the_wk_weighted_rms() -> None:
+    # reference: core.comfort (ISO 2631-1 Wk, tested against its check values)
+    # applied to the single-design path's body acceleration
+    from core.comfort import weight_wk, weighted_rms
+    from core.ga_config import ConstraintSettings
+
+    cfg = GAConfig(constraints=ConstraintSettings(comfort_measure="wk_rms"))
+    p = problem_for(cfg)
+    genes = np.array([[10.0, 2.0, 5.0, 0.5, 20.0]])
+    ev = evaluate(p, genes)
+    Q, R = weights_from_genes(p, genes)
+    m = quarter_car(PAPER_QUARTER_CAR)
+    r = simulate(
+        m, design_lqr(m, Q[0], R[0]), StepRoad(amplitude_m=1.0), TimeGrid(duration_s=5.0, dt_s=1e-3)
+    )
+    a_w = weight_wk(r.outputs["body_acceleration"], 1e-3)
+    assert ev.rms_accel[0] == pytest.approx(weighted_rms(a_w, 1e-3) * 0.03, rel=1e-9)
+    assert ev.rms_accel[0] == pytest.approx(r.metrics["body_accel_wk_rms_m_s2"] * 0.03, rel=1e-9)
+    plain = evaluate(problem_for(GAConfig()), genes).rms_accel[0]
+    assert ev.rms_accel[0] < plain  # Wk attenuates the wheel-hop and impulse content

@@ -132,3 +132,14 @@ def test_closed_form_cost_equals_long_simulation(qcar: StateSpaceModel) -> None:
     rows = [qcar.output_index(n) for n in names]
     j = quadratic_cost_from_state(cl.A, cl.C[:, rows], wts, e0[None])
     assert j[0] == pytest.approx(r.metrics["cost_j"], rel=1e-12)
+
+
+def test_iso8608_road_through_simulate(qcar: StateSpaceModel) -> None:
+    # reference: core.iso8608.axle_roads is the road the response reports
+    from core.iso8608 import ISO8608Road, axle_roads
+
+    road = ISO8608Road(road_class="B", length_m=100.0, seed=3)
+    r = simulate(qcar, passive(qcar), road, TimeGrid(duration_s=10.0, dt_s=2e-3))
+    np.testing.assert_array_equal(r.road, axle_roads(road, r.t, qcar.axle_positions_m))
+    assert 0 < r.metrics["body_accel_wk_rms_m_s2"] < r.metrics["body_accel_m_s2_rms"] * 1.5
+    assert r.metrics["overshoot_pct"] is None
