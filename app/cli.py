@@ -16,15 +16,36 @@ __all__ = ["main"]
 
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
+    from pydantic import ValidationError
 
     from app.main import create_app
+    from app.security import uvicorn_log_config
     from app.settings import Settings
 
     pairs = (("host", args.host), ("port", args.port), ("db", args.db), ("workers", args.workers))
     overrides = {k: v for k, v in pairs if v is not None}
-    settings = Settings(**overrides)
-    print(f"Suspension Studio on http://{settings.host}:{settings.port}", flush=True)
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    try:
+        settings = Settings(**overrides)
+    except ValidationError as exc:
+        for e in exc.errors():
+            where = ".".join(str(x) for x in e.get("loc", ()))
+            msg = str(e.get("msg", "")).removeprefix("Value error, ")
+            sys.stderr.write(f"suspension-studio serve: refusing to start: {where or msg}")
+            sys.stderr.write(f": {msg}\n" if where else "\n")
+        return 2
+    guarded = " (access token required)" if settings.token is not None else ""
+    print(f"Suspension Studio on http://{settings.host}:{settings.port}{guarded}", flush=True)
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        log_level="info",
+        log_config=uvicorn_log_config(settings.token),
+        ws_max_size=settings.max_ws_message_bytes,
+        ws_ping_interval=settings.ws_ping_interval_s,
+        ws_ping_timeout=settings.ws_ping_timeout_s,
+        server_header=False,
+    )
     return 0
 
 
@@ -98,7 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="suspension-studio", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("serve", help="start the dashboard and the API")
-    s.add_argument("--host", default=None, help="address to bind (default 127.0.0.1)")
+    s.add_argument(
+        "--host",
+        default=None,
+        help="address to bind (default 127.0.0.1); any other needs STUDIO_ACCESS_TOKEN",
+    )
     s.add_argument("--port", type=int, default=None, help="TCP port (default 8000)")
     s.add_argument("--db", default=None, help="database URL (default sqlite:///var/studio.db)")
     s.add_argument("--workers", type=int, default=None, help="GA worker processes (default: cores)")

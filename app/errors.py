@@ -12,12 +12,19 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import ValidationError
+from pydantic import BaseModel, Field, ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.store import StoreError
 
-__all__ = ["ApiError", "error_body", "install_error_handlers", "validation_details"]
+__all__ = [
+    "ApiError",
+    "ErrorResponse",
+    "error_body",
+    "error_responses",
+    "install_error_handlers",
+    "validation_details",
+]
 
 log = logging.getLogger("suspension_studio.api")
 
@@ -35,6 +42,49 @@ _CODES = {
     500: "internal_error",
     503: "service_unavailable",
 }
+
+
+_DESCRIPTIONS = {
+    400: "Malformed request (body not JSON, or nested deeper than max_json_depth)",
+    401: "Missing or wrong access token",
+    403: "Cross-origin request refused",
+    404: "No such resource",
+    409: "The resource is not in a state that allows this",
+    413: "Request body larger than max_body_bytes",
+    422: "Invalid input or a limit exceeded; the message names the field and the limit",
+    429: "The job queue is full; retry after Retry-After seconds",
+    503: "The database is unavailable (read-only, locked or full)",
+}
+
+
+class ErrorDetail(BaseModel):
+    """One field error."""
+
+    loc: list[str | int] = Field(description="Where: ['body', 'params', 'sprung_mass']")
+    msg: str
+    type: str
+
+
+class ErrorInfo(BaseModel):
+    """The error itself."""
+
+    status: int
+    code: str = Field(description="Machine-readable: validation_error, limit_exceeded, ...")
+    message: str = Field(description="Readable; names the field and the limit")
+    details: list[ErrorDetail]
+
+
+class ErrorResponse(BaseModel):
+    """The one error shape of every 4xx and 5xx answer."""
+
+    error: ErrorInfo
+
+
+def error_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` documenting ``statuses`` with the error shape."""
+    return {
+        s: {"model": ErrorResponse, "description": _DESCRIPTIONS.get(s, "Error")} for s in statuses
+    }
 
 
 class ApiError(Exception):

@@ -5,6 +5,19 @@ One asyncio task per job awaits ``loop.run_in_executor(executor, ga_step,
 numbers are crunched in worker processes. Each generation is written to the
 store (summary and checkpoint, one transaction) and only then published to
 the job's subscribers. Cancellation is a flag checked between generations.
+
+Faults:
+
+- a worker process that dies (killed, out of memory) breaks the pool: the
+  pool is rebuilt and the generation that was lost is run once more from the
+  same state (a generation is a pure function of it, so the result is the
+  same); if the pool breaks again during that retry, the job fails. Every
+  generation stored before stays intact.
+- a database that refuses a write (read-only, locked, full): nothing of that
+  generation is stored (one transaction), the job ends ``interrupted`` with
+  the error, resumable from its last checkpoint. If even that status cannot
+  be written, it is kept in memory (:meth:`JobRunner.view` shows it) and
+  written again every few seconds until the database takes it.
 """
 
 from __future__ import annotations
@@ -12,6 +25,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import math
 import multiprocessing
 import time
 from collections.abc import Callable
@@ -24,7 +38,13 @@ from app import worker
 from app.store import Store, StoreError
 from core.ga_config import GAConfig
 
-__all__ = ["JobNotResumableError", "JobRunner", "QueueFullError", "make_executor"]
+__all__ = [
+    "JobNotResumableError",
+    "JobRunner",
+    "QueueFullError",
+    "SubscriberLimitError",
+    "make_executor",
+]
 
 log = logging.getLogger("suspension_studio.runner")
 
@@ -40,6 +60,10 @@ class QueueFullError(RuntimeError):
 
 class JobNotResumableError(RuntimeError):
     """Resume was asked of a job that is not interrupted."""
+
+
+class SubscriberLimitError(RuntimeError):
+    """Too many WebSocket subscribers, on this job or in all."""
 
 
 def make_executor(kind: str, workers: int) -> Executor:
@@ -71,8 +95,15 @@ class JobRunner:
         Jobs computing at once.
     max_queued : int
         Jobs allowed to wait; beyond it :meth:`submit` raises :class:`QueueFullError`.
+    max_subscribers_per_job, max_subscribers : int
+        Subscribers of one job, and in all; beyond them :meth:`subscribe`
+        raises :class:`SubscriberLimitError`.
+    max_job_seconds : float
+        Wall time of a job (its own ``time_limit_s`` is capped at it).
     subscriber_queue : int
         Events buffered per subscriber (drop-oldest; the store is the replay log).
+    status_retry_s : float
+        Pause between attempts to write a status the database refused.
     """
 
     def __init__(
@@ -82,7 +113,11 @@ class JobRunner:
         *,
         max_running: int,
         max_queued: int,
+        max_subscribers_per_job: int = 16,
+        max_subscribers: int = 256,
+        max_job_seconds: float = 86_400.0,
         subscriber_queue: int = 256,
+        status_retry_s: float = 2.0,
     ) -> None:
         self.store = store
         self._factory = executor_factory
@@ -90,26 +125,41 @@ class JobRunner:
         self._slots = asyncio.Semaphore(max_running)
         self.max_running = max_running
         self.max_queued = max_queued
+        self.max_subscribers_per_job = max_subscribers_per_job
+        self.max_subscribers = max_subscribers
+        self.max_job_seconds = max_job_seconds
         self._queue_len = subscriber_queue
+        self._retry_s = status_retry_s
         self._live: dict[str, _Live] = {}
         self._subs: dict[str, set[asyncio.Queue[dict[str, Any]]]] = {}
         self._queued = 0
         self._mean_job_s = 5.0
+        self._unsaved: dict[str, dict[str, Any]] = {}  # outcomes the store refused, retried
+        self._retries: dict[str, asyncio.Task[None]] = {}
+        self._status_lock = asyncio.Lock()
+        self.pool_restarts = 0
+        self._stopping = False
 
     # lifecycle ---------------------------------------------------------------
     async def start(self) -> list[str]:
         """Mark jobs left from a previous process interrupted; start the pool."""
         interrupted = await asyncio.to_thread(self.store.mark_interrupted)
         self._executor = self._factory()
-        loop = asyncio.get_running_loop()
-        # warm the workers in the background: imports and caches take a second
-        for _ in range(self.max_running):
-            loop.run_in_executor(self._executor, worker.warm_up)
+        self._warm(self._executor)
         return interrupted
+
+    def _warm(self, executor: Executor) -> None:
+        """Warm the workers in the background: imports and caches take a second."""
+        loop = asyncio.get_running_loop()
+        for _ in range(self.max_running):
+            fut = loop.run_in_executor(executor, worker.warm_up)
+            fut.add_done_callback(lambda f: f.cancelled() or f.exception())
 
     async def stop(self) -> None:
         """Cancel job tasks (they stay resumable) and shut the pool down."""
+        self._stopping = True
         tasks = [lv.task for lv in self._live.values() if lv.task is not None]
+        tasks += list(self._retries.values())
         for t in tasks:
             t.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
@@ -142,18 +192,26 @@ class JobRunner:
 
     async def resume(self, job_id: str) -> None:
         """Continue an interrupted job from its last checkpoint."""
-        job = await asyncio.to_thread(self.store.get_job, job_id)
-        if job is None:
-            raise KeyError(job_id)
-        if job["status"] != "interrupted" or job_id in self._live:
-            raise JobNotResumableError(
-                f"job {job_id} is {job['status']}; only an interrupted job can be resumed"
-            )
-        self._check_queue()
-        config = GAConfig.model_validate(job["config"])
-        ck = await asyncio.to_thread(self.store.checkpoint, job_id)
-        await asyncio.to_thread(self.store.set_status, job_id, "queued")
-        self._launch(job_id, config, state=None if ck is None else ck["state"])
+        async with self._status_lock:  # one resume at a time; no status retry in between
+            row = await asyncio.to_thread(self.store.get_job, job_id)
+            if row is None:
+                raise KeyError(job_id)
+            job = self.view(row)
+            if job["status"] != "interrupted" or job_id in self._live:
+                raise JobNotResumableError(
+                    f"job {job_id} is {job['status']}; only an interrupted job can be resumed"
+                )
+            self._check_queue()
+            config = GAConfig.model_validate(job["config"])
+            ck = await asyncio.to_thread(self.store.checkpoint, job_id)
+            await asyncio.to_thread(self.store.set_status, job_id, "queued")
+            self._unsaved.pop(job_id, None)  # the row is current again
+            self._launch(job_id, config, state=None if ck is None else ck["state"])
+
+    def view(self, job: dict[str, Any]) -> dict[str, Any]:
+        """A job's row with the outcome the store has not taken yet, if any."""
+        pending = self._unsaved.get(job["id"])
+        return job if pending is None else {**job, **pending}
 
     def cancel(self, job_id: str) -> bool:
         """Ask a queued or running job to stop; False if it is not live here."""
@@ -166,7 +224,26 @@ class JobRunner:
         return True
 
     def subscribe(self, job_id: str) -> asyncio.Queue[dict[str, Any]]:
-        """A bounded queue of this job's future events."""
+        """A bounded queue of this job's future events.
+
+        Raises
+        ------
+        SubscriberLimitError
+            The job has ``max_subscribers_per_job`` subscribers, or the runner
+            ``max_subscribers``.
+        """
+        total = self.subscriber_count()
+        if total >= self.max_subscribers:
+            raise SubscriberLimitError(
+                f"too many streams: {total} open, the limit is {self.max_subscribers} "
+                "(setting max_subscribers)"
+            )
+        mine = self.subscriber_count(job_id)
+        if mine >= self.max_subscribers_per_job:
+            raise SubscriberLimitError(
+                f"too many streams of this job: {mine} open, the limit is "
+                f"{self.max_subscribers_per_job} (setting max_subscribers_per_job)"
+            )
         q: asyncio.Queue[dict[str, Any]] = asyncio.Queue(self._queue_len)
         self._subs.setdefault(job_id, set()).add(q)
         return q
@@ -205,16 +282,32 @@ class JobRunner:
         live.task = asyncio.get_running_loop().create_task(self._run(job_id, config, state, live))
 
     async def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
-        loop = asyncio.get_running_loop()
-        if self._executor is None:
-            self._executor = self._factory()
+        """Run ``fn`` in the pool; once more on a fresh pool if a worker died."""
         try:
-            return await loop.run_in_executor(self._executor, fn, *args)
+            return await self._submit(fn, *args)
         except BrokenProcessPool:
-            # a worker died: this call fails, the next one gets a fresh pool
-            self._executor.shutdown(wait=False, cancel_futures=True)
-            self._executor = self._factory()
+            log.warning("a worker process died; running the generation again on a fresh pool")
+            return await self._submit(fn, *args)  # a second death fails the job
+
+    async def _submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        loop = asyncio.get_running_loop()
+        executor = self._executor
+        if executor is None:
+            executor = self._executor = self._factory()
+        try:
+            return await loop.run_in_executor(executor, fn, *args)
+        except BrokenProcessPool:
+            self._replace(executor)
             raise
+
+    def _replace(self, broken: Executor) -> None:
+        """A new pool for a broken one (once, however many jobs saw it break)."""
+        if self._executor is not broken:
+            return  # another job already replaced it
+        broken.shutdown(wait=False, cancel_futures=True)
+        self._executor = self._factory()
+        self.pool_restarts += 1
+        self._warm(self._executor)
 
     async def _run(
         self, job_id: str, config: GAConfig, state: dict[str, Any] | None, live: _Live
@@ -232,18 +325,25 @@ class JobRunner:
                 return
             await asyncio.to_thread(self.store.set_status, job_id, "running")
             t0 = time.monotonic()
+            own_limit = math.inf if config.time_limit_s is None else config.time_limit_s
             if state is None:
-                state, last, reason = await self._call(worker.ga_initial, cfg_json)
-                await self._record(job_id, last, state)
+                nxt, summary, reason = await self._call(worker.ga_initial, cfg_json)
+                await self._record(job_id, summary, nxt)
+                state, last = nxt, summary  # only what is stored counts
             while reason is None:
                 if live.cancel:
                     reason = "cancelled"
                     break
-                if config.time_limit_s is not None and time.monotonic() - t0 > config.time_limit_s:
+                elapsed = time.monotonic() - t0
+                if elapsed > own_limit:
                     reason = "time_limit"
                     break
-                state, last, reason = await self._call(worker.ga_step, cfg_json, state)
-                await self._record(job_id, last, state)
+                if elapsed > self.max_job_seconds:
+                    reason = "max_job_seconds"
+                    break
+                nxt, summary, reason = await self._call(worker.ga_step, cfg_json, state)
+                await self._record(job_id, summary, nxt)
+                state, last = nxt, summary
             status = "cancelled" if reason == "cancelled" else "done"
             self._mean_job_s = 0.8 * self._mean_job_s + 0.2 * (time.monotonic() - t0)
         except asyncio.CancelledError:
@@ -253,9 +353,10 @@ class JobRunner:
                 status, reason = "interrupted", "server stopped"
                 raise
         except BrokenProcessPool:
-            status, error = "failed", "a worker process died during the generation"
-        except StoreError as exc:
-            status, error = "failed", str(exc)
+            status, error = "failed", "a worker process died twice during the same generation"
+        except StoreError as exc:  # nothing half-written: resumable from the last checkpoint
+            log.error("job %s: the database refused a write: %s", job_id, exc)
+            status, reason, error = "interrupted", "database error", str(exc)
         except Exception as exc:
             log.exception("job %s failed", job_id)
             status, error = "failed", f"{exc.__class__.__name__}: {exc}"
@@ -289,9 +390,13 @@ class JobRunner:
         last: dict[str, Any] | None,
     ) -> None:
         if last is None:
-            stored = await asyncio.to_thread(self.store.generations_since, job_id, 0)
+            try:
+                stored = await asyncio.to_thread(self.store.generations_since, job_id, 0)
+            except StoreError:
+                stored = []
             last = stored[-1] if stored else None
         result = None if last is None else {"best": last}
+        outcome = {"status": status, "stop_reason": reason, "error": error, "result": result}
         try:
             await asyncio.shield(
                 asyncio.to_thread(
@@ -303,15 +408,32 @@ class JobRunner:
                     result=result,
                 )
             )
-        except StoreError as exc:  # keep the server up; the status stays as it was
-            log.error("job %s: cannot record status %s: %s", job_id, status, exc)
-        self._publish(
-            job_id,
-            {
-                "type": "terminal",
-                "status": status,
-                "stop_reason": reason,
-                "error": error,
-                "result": result,
-            },
-        )
+        except StoreError as exc:  # keep the server up; remember it and write it later
+            log.error("job %s: cannot record status %s yet: %s", job_id, status, exc)
+            self._unsaved[job_id] = outcome
+            if job_id not in self._retries and not self._stopping:
+                task = asyncio.get_running_loop().create_task(self._persist_later(job_id))
+                self._retries[job_id] = task
+        self._publish(job_id, {"type": "terminal", **outcome})
+
+    async def _persist_later(self, job_id: str, attempts: int = 1_000) -> None:
+        """Write a refused outcome again until the store takes it (or ``attempts`` run out)."""
+        try:
+            for _ in range(attempts):
+                await asyncio.sleep(self._retry_s)
+                async with self._status_lock:
+                    pending = self._unsaved.get(job_id)
+                    if pending is None:
+                        return  # resumed meanwhile
+                    values = {k: v for k, v in pending.items() if k != "status"}
+                    try:
+                        await asyncio.to_thread(
+                            self.store.set_status, job_id, pending["status"], **values
+                        )
+                    except StoreError:
+                        continue
+                    self._unsaved.pop(job_id, None)
+                    log.info("job %s: status %s recorded", job_id, pending["status"])
+                    return
+        finally:
+            self._retries.pop(job_id, None)

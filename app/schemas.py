@@ -8,9 +8,11 @@ field's unit and range.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal, cast
 
-from pydantic import BaseModel, ConfigDict, Field, create_model
+import orjson
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator
 from pydantic.fields import FieldInfo
 
 from core.params import (
@@ -61,6 +63,20 @@ def _partial(model: type[BaseModel], name: str) -> type[BaseModel]:
 QuarterCarOverrides = _partial(QuarterCarParams, "QuarterCarOverrides")
 HalfCarOverrides = _partial(HalfCarParams, "HalfCarOverrides")
 
+#: A weight of Q: bounded like R, so that no Riccati solve overflows.
+Weight = Annotated[float, Field(ge=-1e12, le=1e12)]
+QRow = Annotated[list[Weight], Field(max_length=MAX_STATES)]
+QField = Field(
+    default=None,
+    max_length=MAX_STATES,
+    description="State weight matrix (n x n), entries in +-1e12",
+)
+QDiagField = Field(default=None, max_length=MAX_STATES, description="Diagonal of Q (n values)")
+
+#: Free-form provenance of a design: bounded in size and depth, finite numbers only.
+MAX_PROVENANCE_KEYS = 64
+MAX_PROVENANCE_BYTES = 16_384
+
 Pole = Annotated[
     list[Annotated[float, Field(ge=-1e6, le=1e6)]],
     Field(min_length=2, max_length=2, description="[re, im] [1/s]"),
@@ -99,8 +115,8 @@ class PlaceRequest(VehicleSpec):
 class LQRRequest(VehicleSpec):
     """LQR from ``Q`` (full matrix or diagonal) and ``R``."""
 
-    Q: list[list[float]] | None = Field(default=None, max_length=MAX_STATES)
-    Q_diag: list[float] | None = Field(default=None, max_length=MAX_STATES)
+    Q: list[QRow] | None = QField
+    Q_diag: list[Weight] | None = QDiagField
     R: float = Field(gt=0, le=1e12, description="Force weight [1/N^2]")
 
 
@@ -122,8 +138,8 @@ class LQRSpec(_Strict):
     """LQR from weights."""
 
     kind: Literal["lqr"] = "lqr"
-    Q: list[list[float]] | None = Field(default=None, max_length=MAX_STATES)
-    Q_diag: list[float] | None = Field(default=None, max_length=MAX_STATES)
+    Q: list[QRow] | None = QField
+    Q_diag: list[Weight] | None = QDiagField
     R: float = Field(gt=0, le=1e12)
 
 
@@ -181,5 +197,35 @@ class DesignCreate(VehicleSpec):
     name: str = Field(min_length=1, max_length=200)
     controller: ControllerSpec
     provenance: dict[str, Any] | None = Field(
-        default=None, description="Free-form origin (job id and seed are filled in for job refs)"
+        default=None,
+        max_length=MAX_PROVENANCE_KEYS,
+        description="Free-form origin (job id and seed are filled in for job refs); at most "
+        f"{MAX_PROVENANCE_KEYS} keys and {MAX_PROVENANCE_BYTES} bytes as JSON, finite numbers",
     )
+
+    @field_validator("provenance")
+    @classmethod
+    def _bounded(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        if v is None:
+            return v
+        bad = _first_unstorable(v)
+        if bad is not None:
+            raise ValueError(bad)
+        size = len(orjson.dumps(v))
+        if size > MAX_PROVENANCE_BYTES:
+            raise ValueError(f"{size} bytes as JSON, more than the limit {MAX_PROVENANCE_BYTES}")
+        return v
+
+
+def _first_unstorable(x: Any) -> str | None:
+    """Why ``x`` cannot be stored as JSON (NaN, inf, an integer beyond 64 bits), or None."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return "numbers must be finite (no NaN or Infinity)"
+    if isinstance(x, int) and not isinstance(x, bool) and not -(2**63) <= x < 2**64:
+        return "integers must fit in 64 bits"
+    values = x.values() if isinstance(x, dict) else x if isinstance(x, list) else ()
+    for item in values:
+        why = _first_unstorable(item)
+        if why is not None:
+            return why
+    return None

@@ -6,7 +6,9 @@ and call the engine. Every number comes from ``core``.
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from functools import lru_cache
 from typing import Any
 
@@ -44,12 +46,66 @@ __all__ = [
     "build_model",
     "controller_json",
     "model_info",
+    "numerics",
+    "require_finite",
     "resolve_controller",
     "resolve_params",
     "run_simulation",
 ]
 
 Params = QuarterCarParams | HalfCarParams
+
+#: An explicit gain whose closed loop is worse conditioned than this is refused as singular.
+MAX_CLOSED_LOOP_CONDITION = 1e13
+
+
+@contextlib.contextmanager
+def numerics(loc: str | None = None) -> Iterator[None]:
+    """Engine calls on hostile input: floating-point errors stay silent (no warning escapes).
+
+    What they produce is checked instead (:func:`require_finite`): an answer
+    with a non-finite number is a 422, never a 500 and never a NaN sent as data.
+    With ``loc``, a linear-algebra failure (a singular or non-finite matrix)
+    becomes a 422 naming that field.
+    """
+    with np.errstate(all="ignore"):
+        try:
+            yield
+        except np.linalg.LinAlgError as exc:
+            if loc is None:
+                raise
+            msg = f"the model is numerically degenerate ({exc})"
+            raise ApiError(
+                422,
+                f"{loc}: {msg}",
+                code="numerical_error",
+                details=[{"loc": ["body", loc], "msg": msg, "type": "numerical"}],
+            ) from None
+
+
+def require_finite(name: str, *arrays: Any) -> None:
+    """422 naming ``name`` when any of ``arrays`` holds inf or NaN."""
+    for a in arrays:
+        arr = np.asarray(a)
+        if arr.size and not np.all(np.isfinite(arr)):
+            raise ApiError(
+                422,
+                f"{name}: the computation gave non-finite values (overflow); the input is "
+                "numerically ill-conditioned",
+                code="numerical_error",
+                details=[{"loc": ["body", name], "msg": "non-finite result", "type": "numerical"}],
+            )
+
+
+def _finite_tree(x: Any) -> Any:
+    """``x`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite_tree(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite_tree(v) for v in x]
+    return x
 
 
 def resolve_params(vehicle: str, overrides: dict[str, float] | None) -> Params:
@@ -73,7 +129,10 @@ def _model_cached(vehicle: str, params_json: str) -> StateSpaceModel:
 
 def build_model(vehicle: str, params: Params) -> StateSpaceModel:
     """The state-space model (cached by its parameters: models are immutable)."""
-    return _model_cached(vehicle, params.model_dump_json())
+    with numerics("params"):
+        m = _model_cached(vehicle, params.model_dump_json())
+    require_finite("params", m.A, m.B_u, m.B_w, m.B_wd, m.C, m.D_u, m.D_w)
+    return m
 
 
 def _poles(pairs: list[list[float]]) -> list[complex]:
@@ -86,6 +145,11 @@ def _cplx(z: complex) -> list[float]:
 
 def model_info(model: StateSpaceModel, params: Params) -> dict[str, Any]:
     """Matrices, names, poles, modes, controllability and observability."""
+    with numerics("params"):
+        return _finite_tree(_model_info(model, params))  # type: ignore[no-any-return]
+
+
+def _model_info(model: StateSpaceModel, params: Params) -> dict[str, Any]:
     ctrb = controllability(model)
     obsv = observability(model)
     num, den = transfer_function(model)
@@ -177,16 +241,24 @@ def controller_json(c: StateFeedback) -> dict[str, Any]:
     }
 
 
+def _checked(c: StateFeedback) -> StateFeedback:
+    require_finite("controller", c.K, c.closed_loop_poles)
+    return c
+
+
 def design_fsfb(model: StateSpaceModel, spec: FSFBSpec) -> StateFeedback:
     """Pole placement from explicit poles or from the specs (eqs. 7-8)."""
-    if spec.poles is not None:
-        return design_place(model, _poles(spec.poles))
-    return design_place(model, poles_from_specs(model, spec.specs or PAPER_SPECS))
+    with numerics():
+        if spec.poles is not None:
+            return _checked(design_place(model, _poles(spec.poles)))
+        return _checked(design_place(model, poles_from_specs(model, spec.specs or PAPER_SPECS)))
 
 
 def design_lqr_spec(model: StateSpaceModel, spec: LQRSpec) -> StateFeedback:
     """LQR from the spec's weights."""
-    return design_lqr(model, _q_matrix(spec.Q, spec.Q_diag, model.n_states), spec.R)
+    Q = _q_matrix(spec.Q, spec.Q_diag, model.n_states)
+    with numerics():
+        return _checked(design_lqr(model, Q, spec.R))
 
 
 _KINDS: dict[str, ControllerKind] = {
@@ -204,9 +276,24 @@ def _gain(model: StateSpaceModel, K: list[float], kind: str = "lqr") -> StateFee
         raise PolePlacementError(
             f"K has {Ka.shape[1]} entries but the {model.name} has {model.n_states} states"
         )
-    poles = np.linalg.eigvals(model.A - model.B_u @ Ka)
+    with numerics():
+        closed = model.A - model.B_u @ Ka
+        cond = float(np.linalg.cond(closed)) if np.all(np.isfinite(closed)) else math.inf
+    if not cond <= MAX_CLOSED_LOOP_CONDITION:
+        msg = (
+            f"the closed loop A - B K is singular (condition number {cond:.3g}, more than the "
+            f"limit {MAX_CLOSED_LOOP_CONDITION:g}): a pole at the origin, no steady state"
+        )
+        raise ApiError(
+            422,
+            f"controller.K: {msg}",
+            code="singular_system",
+            details=[{"loc": ["body", "controller", "K"], "msg": msg, "type": "singular_system"}],
+        )
+    with numerics():
+        poles = np.linalg.eigvals(closed)
     poles = poles[np.lexsort((poles.imag, -poles.real))]
-    return StateFeedback(_KINDS.get(kind, "lqr"), Ka, poles)
+    return _checked(StateFeedback(_KINDS.get(kind, "lqr"), Ka, poles))
 
 
 def resolve_controller(
@@ -287,7 +374,9 @@ def run_simulation(
                 }
             ],
         )
-    r = simulate(model, controller, road, grid, weights=weights)
+    with numerics("scenario"):
+        r = simulate(model, controller, road, grid, weights=weights)
+    require_finite("scenario", r.road, *(r.outputs[n] for n in names))
     body = {
         "t": r.t,
         "road": {n: r.road[:, i] for i, n in enumerate(model.road_names)},

@@ -2,7 +2,11 @@
 
 Top-level and argument-only (JSON-compatible dicts), so any
 ``concurrent.futures.Executor`` can run them, a spawn-context process pool
-included.
+included. That pool pickles the arguments and the results: a config string
+the service produced from a validated ``GAConfig`` (``model_dump_json``) and
+GA states and summaries the engine built (JSON dicts, the same ones stored
+in the database). Nothing a client sends is ever unpickled, evaluated or
+loaded as YAML; client input reaches the service as JSON only.
 """
 
 from __future__ import annotations

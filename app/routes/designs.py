@@ -9,17 +9,17 @@ from fastapi.responses import Response
 
 from app import services
 from app.deps import StoreDep
-from app.errors import ApiError
+from app.errors import ApiError, error_responses
 from app.schemas import DesignCreate
 from core.params import CostWeights, StepRoad, TimeGrid
 
-router = APIRouter(tags=["designs"])
+router = APIRouter(tags=["designs"], responses=error_responses(400, 401, 403, 413, 422, 503))
 
 #: Metrics of a saved design come from the paper's test: a unit road step, 5 s on 1 ms.
 DESIGN_GRID = TimeGrid(duration_s=5.0, dt_s=1e-3)
 
 
-@router.post("/designs", status_code=201)
+@router.post("/designs", status_code=201, responses=error_responses(404, 409))
 def create(req: DesignCreate, store: StoreDep) -> dict[str, Any]:
     """Save a design: the controller resolved to its gain, with step metrics and provenance."""
     params = services.resolve_params(req.vehicle, req.params)
@@ -58,7 +58,7 @@ def list_designs(
     return {"items": items, "total": total, "limit": limit, "offset": offset}
 
 
-@router.get("/designs/{design_id}")
+@router.get("/designs/{design_id}", responses=error_responses(404))
 def get(design_id: str, store: StoreDep) -> dict[str, Any]:
     """One design."""
     d = store.get_design(design_id)
@@ -67,7 +67,7 @@ def get(design_id: str, store: StoreDep) -> dict[str, Any]:
     return d
 
 
-@router.delete("/designs/{design_id}", status_code=204)
+@router.delete("/designs/{design_id}", status_code=204, responses=error_responses(404))
 def delete(design_id: str, store: StoreDep) -> Response:
     """Delete a design."""
     if not store.delete_design(design_id):

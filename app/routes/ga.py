@@ -9,17 +9,25 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import JSONResponse
 
-from app.deps import RunnerDep, StoreDep
-from app.errors import ApiError
-from app.runner import JobNotResumableError, JobRunner, QueueFullError
-from app.store import TERMINAL_STATUSES, Store
+from app import limits
+from app.deps import RunnerDep, SettingsDep, StoreDep
+from app.errors import ApiError, error_responses
+from app.runner import JobNotResumableError, JobRunner, QueueFullError, SubscriberLimitError
+from app.settings import Settings
+from app.store import TERMINAL_STATUSES, Store, StoreError
 from core.ga_config import GAConfig
 
-router = APIRouter(tags=["ga"])
+router = APIRouter(tags=["ga"], responses=error_responses(400, 401, 403, 413, 422, 503))
 
 #: WebSocket close codes (4000-4999 are the application's).
 WS_POLICY = 1008
+WS_INTERNAL = 1011
+WS_TRY_LATER = 1013
 WS_UNKNOWN_JOB = 4404
+
+
+class _SlowClientError(Exception):
+    """The client took no message within ``ws_send_timeout_s``."""
 
 
 def _urls(request: Request, job_id: str) -> dict[str, str]:
@@ -32,7 +40,8 @@ def _urls(request: Request, job_id: str) -> dict[str, str]:
     }
 
 
-def _public(job: dict[str, Any], request: Request) -> dict[str, Any]:
+def _public(job: dict[str, Any], request: Request, runner: JobRunner) -> dict[str, Any]:
+    job = runner.view(job)
     return {
         "id": job["id"],
         "status": job["status"],
@@ -56,15 +65,17 @@ def _get(store: Store, job_id: str) -> dict[str, Any]:
     return job
 
 
-@router.post("/ga/jobs", status_code=202)
+@router.post("/ga/jobs", status_code=202, responses=error_responses(429))
 async def submit(
     request: Request,
     runner: RunnerDep,
     store: StoreDep,
+    settings: SettingsDep,
     config: Annotated[GAConfig | None, Body()] = None,
 ) -> JSONResponse:
     """Start a GA run; an empty body runs the paper's quarter-car GA (Table 1)."""
     cfg = config or GAConfig()
+    limits.check_ga_config(settings, cfg)
     try:
         job_id = await runner.submit(cfg)
     except QueueFullError as exc:
@@ -74,37 +85,38 @@ async def submit(
             headers={"Retry-After": str(exc.retry_after)},
         ) from None
     job = await asyncio.to_thread(_get, store, job_id)
-    return JSONResponse(_public(job, request), status_code=202)
+    return JSONResponse(_public(job, request, runner), status_code=202)
 
 
 @router.get("/ga/jobs")
 def list_jobs(
     request: Request,
     store: StoreDep,
+    runner: RunnerDep,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> dict[str, Any]:
     """A page of jobs, newest first."""
     items, total = store.list_jobs(limit=limit, offset=offset)
     return {
-        "items": [_public(j, request) for j in items],
+        "items": [_public(j, request, runner) for j in items],
         "total": total,
         "limit": limit,
         "offset": offset,
     }
 
 
-@router.get("/ga/jobs/{job_id}")
-def get_job(request: Request, job_id: str, store: StoreDep) -> dict[str, Any]:
+@router.get("/ga/jobs/{job_id}", responses=error_responses(404))
+def get_job(request: Request, job_id: str, store: StoreDep, runner: RunnerDep) -> dict[str, Any]:
     """Status, config, the history so far and the result."""
     job = _get(store, job_id)
-    out = _public(job, request)
+    out = _public(job, request, runner)
     out["config"] = job["config"]
     out["history"] = store.generations_since(job_id, 0)
     return out
 
 
-@router.post("/ga/jobs/{job_id}/cancel", status_code=202)
+@router.post("/ga/jobs/{job_id}/cancel", status_code=202, responses=error_responses(404, 409))
 async def cancel(job_id: str, runner: RunnerDep, store: StoreDep) -> dict[str, Any]:
     """Stop a queued or running job (it ends as ``cancelled``)."""
     job = await asyncio.to_thread(_get, store, job_id)
@@ -113,19 +125,20 @@ async def cancel(job_id: str, runner: RunnerDep, store: StoreDep) -> dict[str, A
     return {"id": job_id, "status": "cancelling"}
 
 
-@router.post("/ga/jobs/{job_id}/resume", status_code=202)
+@router.post("/ga/jobs/{job_id}/resume", status_code=202, responses=error_responses(404, 409, 429))
 async def resume(
-    request: Request, job_id: str, runner: RunnerDep, store: StoreDep
+    request: Request, job_id: str, runner: RunnerDep, store: StoreDep, settings: SettingsDep
 ) -> dict[str, Any]:
     """Continue an interrupted job from its last checkpoint."""
-    await asyncio.to_thread(_get, store, job_id)
+    job = await asyncio.to_thread(_get, store, job_id)
+    limits.check_ga_config(settings, GAConfig.model_validate(job["config"]))
     try:
         await runner.resume(job_id)
     except JobNotResumableError as exc:
         raise ApiError(409, str(exc)) from None
     except QueueFullError as exc:
         raise ApiError(429, str(exc), headers={"Retry-After": str(exc.retry_after)}) from None
-    return _public(await asyncio.to_thread(_get, store, job_id), request)
+    return _public(await asyncio.to_thread(_get, store, job_id), request, runner)
 
 
 def _event(summary: dict[str, Any]) -> dict[str, Any]:
@@ -136,66 +149,110 @@ def _event(summary: dict[str, Any]) -> dict[str, Any]:
 async def stream(websocket: WebSocket, job_id: str) -> None:
     """Stored generations from ``since`` on, then live ones, then one terminal message.
 
-    Close codes: 1008 for a malformed ``since``, 4404 for an unknown job.
+    Close codes: 1008 for a malformed ``since``, 4404 for an unknown job, 1013
+    when the subscriber limits are reached, 1011 when the database fails
+    (4401 / 4403 for a missing token / a foreign Origin: app.security). A
+    client that takes no message for ``ws_send_timeout_s`` is dropped.
     """
     app = websocket.app
     store: Store = app.state.store
     runner: JobRunner = app.state.runner
+    settings: Settings = app.state.settings
+    timeout = settings.ws_send_timeout_s
     await websocket.accept()
     raw = websocket.query_params.get("since", "0")
     if not raw.isdigit() or len(raw) > 9:
         await websocket.close(WS_POLICY, "since must be a non-negative integer")
         return
     since = int(raw)
-    job = await asyncio.to_thread(store.get_job, job_id)
-    if job is None:
-        await websocket.close(WS_UNKNOWN_JOB, f"unknown job {job_id}")
-        return
-    queue = runner.subscribe(job_id)  # before reading the store: nothing falls in between
-    receiver = asyncio.create_task(_drain(websocket))
-    last = since - 1
     try:
-        for summ in await asyncio.to_thread(store.generations_since, job_id, since):
-            await websocket.send_json(_event(summ))
-            last = summ["generation"]
         job = await asyncio.to_thread(store.get_job, job_id)
-        assert job is not None
-        if job["status"] in TERMINAL_STATUSES and not runner.is_live(job_id):
-            await websocket.send_json(_terminal(job))
-            await websocket.close()
-            return
-        while True:
-            get = asyncio.create_task(queue.get())
-            done, _ = await asyncio.wait({get, receiver}, return_when=asyncio.FIRST_COMPLETED)
-            if receiver in done:  # the client went away
-                get.cancel()
-                return
-            ev = get.result()
-            g = ev.get("generation")
-            if ev["type"] == "generation":
-                assert isinstance(g, int)
-                if g <= last:
-                    continue
-                if g > last + 1:  # events were dropped for a slow reader: replay
-                    for summ in await asyncio.to_thread(store.generations_since, job_id, last + 1):
-                        if summ["generation"] >= g:
-                            break
-                        await websocket.send_json(_event(summ))
-                await websocket.send_json(ev)
-                last = g
-            else:
-                for summ in await asyncio.to_thread(store.generations_since, job_id, last + 1):
-                    await websocket.send_json(_event(summ))
-                await websocket.send_json(ev)
-                await websocket.close()
-                return
-    except (WebSocketDisconnect, RuntimeError):
+    except StoreError as exc:
+        await websocket.close(WS_INTERNAL, _reason(f"database unavailable: {exc}"))
         return
+    if job is None:
+        await websocket.close(WS_UNKNOWN_JOB, _reason(f"unknown job {job_id}"))
+        return
+    try:
+        queue = runner.subscribe(job_id)  # before reading the store: nothing falls in between
+    except SubscriberLimitError as exc:
+        await websocket.close(WS_TRY_LATER, _reason(str(exc)))
+        return
+    receiver = asyncio.create_task(_drain(websocket))
+    try:
+        await _serve_stream(websocket, store, runner, job_id, since, queue, receiver, timeout)
+    except (WebSocketDisconnect, RuntimeError, _SlowClientError):
+        return
+    except StoreError as exc:
+        with contextlib.suppress(Exception):
+            await asyncio.wait_for(
+                websocket.close(WS_INTERNAL, _reason(f"database unavailable: {exc}")), timeout
+            )
     finally:
         runner.unsubscribe(job_id, queue)
         receiver.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await receiver
+
+
+async def _serve_stream(
+    websocket: WebSocket,
+    store: Store,
+    runner: JobRunner,
+    job_id: str,
+    since: int,
+    queue: asyncio.Queue[dict[str, Any]],
+    receiver: asyncio.Task[None],
+    timeout: float,
+) -> None:
+    async def send(data: dict[str, Any]) -> None:
+        try:
+            await asyncio.wait_for(websocket.send_json(data), timeout)
+        except TimeoutError:
+            raise _SlowClientError from None
+
+    last = since - 1
+    for summ in await asyncio.to_thread(store.generations_since, job_id, since):
+        await send(_event(summ))
+        last = summ["generation"]
+    row = await asyncio.to_thread(store.get_job, job_id)
+    assert row is not None
+    job = runner.view(row)
+    if job["status"] in TERMINAL_STATUSES and not runner.is_live(job_id):
+        await send(_terminal(job))
+        await websocket.close()
+        return
+    while True:
+        get = asyncio.create_task(queue.get())
+        done, _ = await asyncio.wait({get, receiver}, return_when=asyncio.FIRST_COMPLETED)
+        if receiver in done:  # the client went away
+            get.cancel()
+            return
+        ev = get.result()
+        g = ev.get("generation")
+        if ev["type"] == "generation":
+            assert isinstance(g, int)
+            if g <= last:
+                continue
+            if g > last + 1:  # events were dropped for a slow reader: replay
+                for summ in await asyncio.to_thread(store.generations_since, job_id, last + 1):
+                    if summ["generation"] >= g:
+                        break
+                    await send(_event(summ))
+            await send(ev)
+            last = g
+        else:
+            for summ in await asyncio.to_thread(store.generations_since, job_id, last + 1):
+                await send(_event(summ))
+            await send(ev)
+            await websocket.close()
+            return
+
+
+def _reason(text: str) -> str:
+    """A close reason within the protocol's 123 bytes."""
+    raw = text.encode()
+    return text if len(raw) <= 123 else raw[:120].decode(errors="ignore") + "..."
 
 
 async def _drain(websocket: WebSocket) -> None:

@@ -8,6 +8,7 @@ from fastapi import APIRouter
 from pydantic import BaseModel
 
 from app.deps import RunnerDep
+from app.errors import error_responses
 from core import __version__
 from core.ga_config import GAConfig, default_scenario
 from core.params import CostWeights, HalfCosineBump, TimeGrid
@@ -24,7 +25,7 @@ from core.presets import (
 router = APIRouter(tags=["meta"])
 
 
-@router.get("/health")
+@router.get("/health", responses=error_responses(400, 413))
 def health(runner: RunnerDep) -> dict[str, Any]:
     """Liveness, version, and the job runner's load."""
     return {
@@ -52,7 +53,7 @@ def _fields(model: BaseModel) -> dict[str, Any]:
     return out
 
 
-@router.get("/presets")
+@router.get("/presets", responses=error_responses(400, 401, 413))
 def presets() -> dict[str, Any]:
     """The paper's parameter sets with descriptions, units, limits and the assumptions."""
     return {

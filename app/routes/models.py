@@ -7,9 +7,10 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Body
 
 from app import services
+from app.errors import error_responses
 from app.schemas import FSFBSpec, LQRRequest, LQRSpec, ModelRequest, PlaceRequest
 
-router = APIRouter(tags=["models"])
+router = APIRouter(tags=["models"], responses=error_responses(400, 401, 403, 413, 422))
 
 
 @router.post("/models/{vehicle}")
@@ -42,8 +43,11 @@ def design_lqr(req: LQRRequest) -> dict[str, Any]:
     out = services.controller_json(c)
     assert c.P is not None and c.Q is not None and c.R is not None
     P, Q, R = c.P, c.Q, c.R
-    res = m.A.T @ P + P @ m.A - P @ m.B_u @ np.linalg.solve(R, m.B_u.T) @ P + Q
-    scale = float(np.linalg.norm(m.A.T @ P, 2) + np.linalg.norm(Q, 2))
-    out["riccati_relative_residual"] = float(np.linalg.norm(res, 2) / scale) if scale else 0.0
+    with services.numerics():
+        res = m.A.T @ P + P @ m.A - P @ m.B_u @ np.linalg.solve(R, m.B_u.T) @ P + Q
+        scale = float(np.linalg.norm(m.A.T @ P, 2) + np.linalg.norm(Q, 2))
+        rel = float(np.linalg.norm(res, 2) / scale) if scale else 0.0
+    services.require_finite("P", P)
+    out["riccati_relative_residual"] = rel if np.isfinite(rel) else None
     out["P"] = P.tolist()
     return out

@@ -92,5 +92,6 @@ export class ApiClient {
   designs() { return this.request("GET", "/api/designs?limit=200"); }
   design(id) { return this.request("GET", `/api/designs/${encodeURIComponent(id)}`); }
   saveDesign(body) { return this.request("POST", "/api/designs", body); }
+  analysis(kind, body) { return this.request("POST", `/api/analysis/${kind}`, body); }
   deleteDesign(id) { return this.request("DELETE", `/api/designs/${encodeURIComponent(id)}`); }
 }

@@ -7,6 +7,7 @@ import { RUN_COLORS, plotGA, plotPoles, plotRoad, plotStep } from "./plots.js";
 import { NumberForm } from "./views/form.js";
 import { renderBest, renderRoadTable, renderStepTable } from "./views/tables.js";
 import { decodeState, encodeState } from "./state.js";
+import { AnalysisView } from "./views/analysis.js";
 
 const api = new ApiClient();
 const $ = (id) => document.getElementById(id);
@@ -28,6 +29,7 @@ const S = {
   lastStep: [],
   lastRoad: [],
   lastParams: {},
+  lastControllers: null,
   seq: 0,
 };
 
@@ -136,6 +138,7 @@ async function update() {
   const params = form.overrides(values);
   S.lastParams = params;
   const specsCtl = controllerSpecs(specs);
+  S.lastControllers = specsCtl;
   writeUrl();
   try {
     const base = { vehicle: S.vehicle, params };
@@ -557,6 +560,7 @@ async function init() {
   $("export-json").addEventListener("click", exportJSON);
   for (const b of document.querySelectorAll(".tabs button")) b.addEventListener("click", () => showTab(b.dataset.tab));
   plotGA($("plot-ga"), S.runs);
+  new AnalysisView(api, () => ({ vehicle: S.vehicle, params: S.lastParams, controllers: S.lastControllers || {} }));
 
   await refreshDesigns();
   const url = readUrl();

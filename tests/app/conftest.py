@@ -10,8 +10,9 @@ import sys
 import time
 import urllib.error
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -90,3 +91,29 @@ def server_factory(tmp_path: Path) -> Iterator[type[Server]]:
     yield Tracked
     for s in started:
         s.kill()
+
+
+@pytest.fixture
+def client_factory(tmp_path: Path) -> Iterator[Callable[..., TestClient]]:
+    """``client_factory(**settings)``: TestClients (thread executor) with settings of their own.
+
+    Each gets its own SQLite file unless ``db`` is given; all are closed at the end.
+    """
+    opened: list[TestClient] = []
+
+    def make(**overrides: Any) -> TestClient:
+        n = len(opened)
+        kw: dict[str, Any] = {
+            "db": f"sqlite:///{tmp_path}/studio-{n}.db",
+            "executor": "thread",
+            "workers": 2,
+            **overrides,
+        }
+        c = TestClient(create_app(Settings(**kw)))
+        c.__enter__()
+        opened.append(c)
+        return c
+
+    yield make
+    for c in reversed(opened):
+        c.__exit__(None, None, None)
