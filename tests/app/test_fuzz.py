@@ -11,12 +11,9 @@ well-typed values, where schema-driven generation rarely gets past the
 models' own validators. Seeds are fixed (``derandomize``): CI is
 reproducible; ``STUDIO_FUZZ_EXAMPLES`` raises the count locally.
 
-The ``analysis`` operations (``/api/analysis/*``, another area, newer) are
-left out of the schema run until they bound their own sizes with the
-settings (``max_monte_carlo_samples``, ``max_sweep_points``,
-``max_sim_points``: a few hundred Monte Carlo runs do not fit the time of
-this test) and answer 4xx instead of 500 on the bodies the fuzzer found;
-``STUDIO_FUZZ_ANALYSIS=1`` puts them back.
+The ``analysis`` operations (``/api/analysis/*``) run the same checks with
+``STUDIO_FUZZ_ANALYSIS_EXAMPLES`` cases each (default 40: a sweep or a Monte
+Carlo run costs more than a simulation), under small study limits.
 """
 
 from __future__ import annotations
@@ -46,7 +43,7 @@ from app.main import create_app
 from app.settings import Settings
 
 FUZZ_EXAMPLES = int(os.environ.get("STUDIO_FUZZ_EXAMPLES", "200"))
-FUZZ_ANALYSIS = os.environ.get("STUDIO_FUZZ_ANALYSIS") == "1"
+ANALYSIS_EXAMPLES = int(os.environ.get("STUDIO_FUZZ_ANALYSIS_EXAMPLES", "40"))
 
 CHECKS = [
     not_a_server_error,
@@ -66,13 +63,15 @@ FUZZ_LIMITS: dict[str, Any] = {
     "max_ga_samples": 200_000,
     "max_queued_jobs": 2,
     "max_sim_points": 20_001,
+    "max_monte_carlo_samples": 50,
+    "max_sweep_points": 200,
 }
 
 _DB_DIR = tempfile.mkdtemp(prefix="studio-fuzz-")
 APP = create_app(Settings(db=f"sqlite:///{_DB_DIR}/fuzz.db", **FUZZ_LIMITS))
-schema = schemathesis.openapi.from_dict(APP.openapi())
-if not FUZZ_ANALYSIS:
-    schema = schema.exclude(tag="analysis")
+schema = schemathesis.openapi.from_dict(APP.openapi()).exclude(tag="analysis")
+#: The analysis studies cost more per call (sweeps, Monte Carlo): fewer cases each.
+analysis_schema = schemathesis.openapi.from_dict(APP.openapi()).include(tag="analysis")
 
 FUZZ_SETTINGS = settings(
     max_examples=FUZZ_EXAMPLES,
@@ -98,6 +97,19 @@ def _stop_fuzzed_app() -> Iterator[None]:
 @FUZZ_SETTINGS
 @pytest.mark.timeout(240)
 def test_every_operation_survives_generated_requests(case: schemathesis.Case) -> None:
+    case.call_and_validate(checks=CHECKS, app=APP)
+
+
+@analysis_schema.parametrize()
+@settings(
+    max_examples=ANALYSIS_EXAMPLES,
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=list(HealthCheck),
+)
+@pytest.mark.timeout(240)
+def test_analysis_operations_survive_generated_requests(case: schemathesis.Case) -> None:
     case.call_and_validate(checks=CHECKS, app=APP)
 
 
