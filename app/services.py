@@ -296,6 +296,15 @@ def _gain(model: StateSpaceModel, K: list[float], kind: str = "lqr") -> StateFee
     return _checked(StateFeedback(_KINDS.get(kind, "lqr"), Ka, poles))
 
 
+def _referenced(row: dict[str, Any] | None, what: str, model: StateSpaceModel) -> dict[str, Any]:
+    """A stored design or job: 404 if missing, 422 if it belongs to the other vehicle."""
+    if row is None:
+        raise ApiError(404, f"no {what}")
+    if row["vehicle"] != model.name:
+        raise ApiError(422, f"{what} is for the {row['vehicle']}, not the {model.name}")
+    return row
+
+
 def resolve_controller(
     spec: ControllerSpec, model: StateSpaceModel, *, store: Store
 ) -> tuple[StateFeedback, dict[str, Any]]:
@@ -309,26 +318,14 @@ def resolve_controller(
     if isinstance(spec, GainSpec):
         return _gain(model, spec.K), {"source": "gain"}
     if isinstance(spec, DesignRef):
-        d = store.get_design(spec.design_id)
-        if d is None:
-            raise ApiError(404, f"no design {spec.design_id}")
-        if d["vehicle"] != model.name:
-            raise ApiError(
-                422, f"design {spec.design_id} is for the {d['vehicle']}, not the {model.name}"
-            )
+        d = _referenced(store.get_design(spec.design_id), f"design {spec.design_id}", model)
         return _gain(model, d["controller"]["K"], d["controller"]["kind"]), {
             "source": "design",
             "design_id": spec.design_id,
             **(d.get("provenance") or {}),
         }
     if isinstance(spec, JobRef):
-        job = store.get_job(spec.job_id)
-        if job is None:
-            raise ApiError(404, f"no GA job {spec.job_id}")
-        if job["vehicle"] != model.name:
-            raise ApiError(
-                422, f"job {spec.job_id} ran on the {job['vehicle']}, not the {model.name}"
-            )
+        job = _referenced(store.get_job(spec.job_id), f"GA job {spec.job_id}", model)
         best = (job.get("result") or {}).get("best")
         if best is None:
             rows = store.generations_since(spec.job_id, 0)

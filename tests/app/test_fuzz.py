@@ -82,6 +82,15 @@ FUZZ_SETTINGS = settings(
 )
 
 
+#: The targeted hypothesis properties: same reproducibility, fixture-friendly.
+PROPERTY_SETTINGS = settings(
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _stop_fuzzed_app() -> Iterator[None]:
     """Stop the app schemathesis started (its job runner) and remove its database."""
@@ -101,13 +110,7 @@ def test_every_operation_survives_generated_requests(case: schemathesis.Case) ->
 
 
 @analysis_schema.parametrize()
-@settings(
-    max_examples=ANALYSIS_EXAMPLES,
-    deadline=None,
-    database=None,
-    derandomize=True,
-    suppress_health_check=list(HealthCheck),
-)
+@settings(FUZZ_SETTINGS, max_examples=ANALYSIS_EXAMPLES)
 @pytest.mark.timeout(240)
 def test_analysis_operations_survive_generated_requests(case: schemathesis.Case) -> None:
     case.call_and_validate(checks=CHECKS, app=APP)
@@ -161,13 +164,7 @@ def ga_configs(draw: st.DrawFn) -> dict[str, Any]:
 
 
 @given(cfg=ga_configs())
-@settings(
-    max_examples=60,
-    deadline=None,
-    database=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@settings(PROPERTY_SETTINGS, max_examples=60)
 @pytest.mark.timeout(120)
 def test_ga_configs_are_queued_refused_or_limited(
     small_client: TestClient, cfg: dict[str, Any]
@@ -229,13 +226,7 @@ def simulations(draw: st.DrawFn) -> dict[str, Any]:
 
 
 @given(body=simulations())
-@settings(
-    max_examples=120,
-    deadline=None,
-    database=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@settings(PROPERTY_SETTINGS, max_examples=120)
 @pytest.mark.timeout(120)
 def test_simulations_answer_finite_numbers_or_a_named_4xx(
     small_client: TestClient, body: dict[str, Any]
