@@ -76,10 +76,10 @@ def nsga2_evaluate(config_json: str, X: Rows) -> Any:
 
 def warm_up() -> int:
     """Import the engine, build the default problem, load the compiled loops; returns the pid."""
-    from core import fused
+    from core import jit
 
     problem_for(GAConfig())
-    fused.warm_up()
+    jit.warm_up()
     return os.getpid()
 
 

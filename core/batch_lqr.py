@@ -1,12 +1,18 @@
 """Batched continuous-time LQR for a population of weightings.
 
 A GA evaluates a hundred weightings of one plant per generation; a loop of
-``control.lqr`` costs a fraction of a millisecond each. Here the stabilising
-Riccati solutions of the whole batch come from the Hamiltonian's stable
-invariant subspace (one batched eigendecomposition), refined by a Newton
-step to the accuracy of a Schur solver where they are not that accurate
-already (residual above 1e-3 of the tolerance). Tests hold the result to
-``control.lqr`` at 1e-9 relative.
+``control.lqr`` costs a fraction of a millisecond each. Two batched paths,
+both held by tests to ``control.lqr`` at 1e-9 relative:
+
+- a small single-input plant (the quarter-car, n = 4) is solved from its
+  symmetric root locus with one Newton-Kleinman step, in one compiled loop
+  (:mod:`core.root_locus_lqr`); a member whose Riccati residual is not below
+  1e-3 of the tolerance (none of 40 000 GA weightings of the quarter-car)
+  goes to the second path;
+- any other plant (the half-car, n = 14) from the Hamiltonian's stable
+  invariant subspace (one batched eigendecomposition), refined by a Newton
+  step to the accuracy of a Schur solver where it is not that accurate
+  already (residual above 1e-3 of the tolerance).
 
 The Newton step is taken in residual form: with ``K0 = R^-1 B' P0`` and
 ``Acl = A - B K0``, the Newton-Kleinman update is ``P1 = P0 + dP`` with
@@ -26,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.metrics import lyapunov_batch
+from core.root_locus_lqr import lqr_root_locus
 
 __all__ = ["BatchLQR", "lqr_batch"]
 
@@ -156,6 +163,48 @@ def lqr_batch(
         Q = np.where(finite[:, None, None], Q, np.eye(n))
         R = np.where(finite, R, 1.0)
     Rinv = 1.0 / R
+    K = np.zeros((N, 1, n))
+    P = np.zeros((N, n, n))
+    poles = np.zeros((N, n), dtype=complex)
+    residual = np.full(N, np.inf)
+    good = np.zeros(N, dtype=bool)
+    rest = np.arange(N)
+    fast = lqr_root_locus(A, B, Q, R)
+    if fast is not None:
+        with np.errstate(all="ignore"):
+            Kf, Pf, lam_f, converged = fast
+            _, rel = _riccati(A, B, Q, Rinv, Pf)
+        # accepted where as accurate as the Hamiltonian path's refined solutions would be
+        take = converged & (rel <= _REFINE_BELOW * tol)
+        K[take], P[take], poles[take], residual[take] = Kf[take], Pf[take], lam_f[take], rel[take]
+        good[take] = True
+        rest = np.flatnonzero(~take)
+    if rest.size:
+        Kh, Ph, lam_h, good_h, rel_h = _by_hamiltonian(
+            A, B, Q[rest], R[rest], finite[rest], newton_steps=newton_steps, tol=tol
+        )
+        K[rest], P[rest], poles[rest], good[rest], residual[rest] = Kh, Ph, lam_h, good_h, rel_h
+    ok = (
+        finite
+        & good
+        & np.all(np.isfinite(P), axis=(1, 2))
+        & (residual <= tol)
+        & np.all(poles.real < 0, axis=1)
+    )
+    K = np.where(ok[:, None, None], K, 0.0)
+    return BatchLQR(K=K, P=P, poles=poles, ok=ok, residual=residual)
+
+
+def _by_hamiltonian(
+    A: Array, B: Array, Q: Array, R: Array, finite: Bool, *, newton_steps: int, tol: float
+) -> tuple[Array, Array, CArray, Bool, Array]:
+    """``K, P, poles, good, residual`` from the Hamiltonian's stable eigenvectors (docstring).
+
+    ``good``: the eigenvalues split and the eigenvector solution exists.
+    """
+    N = Q.shape[0]
+    n = A.shape[0]
+    Rinv = 1.0 / R
     G = B @ B.T  # (n, n); B R^-1 B' = Rinv * G
     H = np.empty((N, 2 * n, 2 * n))
     H[:, :n, :n] = A
@@ -197,12 +246,4 @@ def lqr_batch(
         poles = np.asarray(lam, dtype=complex)
         if changed.any():
             poles[changed] = np.linalg.eigvals(A[None] - B[None] @ K[changed])
-        residual = rel
-    ok = (
-        good
-        & np.all(np.isfinite(P), axis=(1, 2))
-        & (residual <= tol)
-        & np.all(poles.real < 0, axis=1)
-    )
-    K = np.where(ok[:, None, None], K, 0.0)
-    return BatchLQR(K=K, P=P, poles=poles, ok=ok, residual=residual)
+    return K, P, poles, good, rel

@@ -84,17 +84,17 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
-import numba
 import numpy as np
 import numpy.typing as npt
 from scipy import linalg
 
 from core.comfort import wk_cascade
 from core.errors import ScenarioError, SimulationError
+from core.jit import jit, jit_inline
 
 __all__ = ["SimStats", "simulate_stats", "warm_up"]
 
@@ -175,27 +175,6 @@ class SimStats:
         """``sqrt(sq_integral / duration_s)`` (N, R), as :func:`core.metrics.rms`."""
         out: Array = np.sqrt(self.sq_integral / self.duration_s)
         return out
-
-
-def _jit(f: Callable[..., Any]) -> Any:
-    """Compile ``f`` with numba, cached on disk where numba finds a writable place.
-
-    numba caches next to the source, else in the user's cache directory
-    (``NUMBA_CACHE_DIR`` overrides both); with neither writable it refuses
-    ``cache=True``, and the loops are then compiled in each process.
-    """
-    try:
-        return numba.njit(cache=True, error_model="numpy")(f)
-    except RuntimeError:  # pragma: no cover - no writable cache location
-        return numba.njit(cache=False, error_model="numpy")(f)
-
-
-def _jit_inline(f: Callable[..., Any]) -> Any:
-    """:func:`_jit`, inlined where it is called (numba IR)."""
-    try:
-        return numba.njit(cache=True, error_model="numpy", inline="always")(f)
-    except RuntimeError:  # pragma: no cover - no writable cache location
-        return numba.njit(cache=False, error_model="numpy", inline="always")(f)
 
 
 #: Pade-13 coefficients and the 1-norm up to which it is accurate (Higham 2005).
@@ -325,7 +304,7 @@ def _discretize_foh(A: Array, B: Array, dt: float) -> tuple[Array, Array, Array]
 # sit at r * Ng + i, so one loop covers every row.
 
 
-@_jit
+@jit
 def _affine(out: Array, base: Array, M: Array, V: Array) -> None:  # pragma: no cover - compiled
     """``out = base + sum_a M[a] * V[a]`` elementwise over the last axis.
 
@@ -357,7 +336,7 @@ def _affine(out: Array, base: Array, M: Array, V: Array) -> None:  # pragma: no 
 _PASS = 4
 
 
-@_jit_inline
+@jit_inline
 def _rows_one(
     y: Array, k: int, F: Array, I: IntArray, indices: bool
 ) -> None:  # pragma: no cover - compiled
@@ -380,7 +359,7 @@ def _rows_one(
             F[_SQ, q] += v * v
 
 
-@_jit_inline
+@jit_inline
 def _rows_four(
     Y: Array, k: int, F: Array, I: IntArray, indices: bool
 ) -> None:  # pragma: no cover - compiled
@@ -432,7 +411,7 @@ def _rows_four(
             F[_MAX, q], F[_MIN, q], F[_SQ, q] = m, n, s
 
 
-@_jit_inline
+@jit_inline
 def _exit(
     v: float, k: int, cen: float, band: float, last: int, d_out: float, d_after: float
 ) -> tuple[int, float, float]:  # pragma: no cover - compiled
@@ -443,7 +422,7 @@ def _exit(
     return (k if out else last), (dev if out else d_out), (dev if after else d_after)
 
 
-@_jit
+@jit
 def _step_row(
     Y: Array, J: int, k: int, S: Array, SI: IntArray, LV: Array, LH: IntArray, srow: int
 ) -> None:  # pragma: no cover - compiled
@@ -482,7 +461,7 @@ def _step_row(
             S[_PREV, i] = S[_SGN, i] * Y[j, r0 + i]
 
 
-@_jit
+@jit
 def _take(
     Y: Array,
     J: int,
@@ -510,7 +489,7 @@ def _take(
         _store(Y[j], k + j, keep, kept)
 
 
-@_jit
+@jit
 def _store(y: Array, k: int, keep: IntArray, kept: Array) -> None:  # pragma: no cover
     """Copy the kept rows of ``y`` (P Ng) into ``kept[:, k]`` (Nk, T, Ng)."""
     Ng = kept.shape[2]
@@ -520,7 +499,7 @@ def _store(y: Array, k: int, keep: IntArray, kept: Array) -> None:  # pragma: no
             kept[q, k, i] = y[r + i]
 
 
-@_jit
+@jit
 def _outputs_four(Y: Array, S0: Array, CP: Array, dE: Array, j: int) -> None:  # pragma: no cover
     """``Y[jj, r] = S0[r] + sum_a CP[r, a] * dE[j + jj, a]``, jj < 4, every row r.
 
@@ -561,7 +540,7 @@ def _outputs_four(Y: Array, S0: Array, CP: Array, dE: Array, j: int) -> None:  #
                 Y[3, o + i] += c0 * dE[j + 3, a, i]
 
 
-@_jit
+@jit
 def _const_kernel(
     Ad: Array,
     g: Array,
@@ -662,7 +641,7 @@ def _const_kernel(
     return s, dE[jj].copy()
 
 
-@_jit
+@jit
 def _advance(
     f: Array, out: Array, G0: Array, G1: Array, Ad: Array, w0: Array, w1: Array, x: Array
 ) -> None:  # pragma: no cover - compiled
@@ -676,7 +655,7 @@ def _advance(
     _affine(out, f, Ad, x)
 
 
-@_jit
+@jit
 def _step_kernel(
     Ad: Array,
     G0: Array,

@@ -10,6 +10,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import linalg
 
+from core.small_lyapunov import lyapunov_small
+
 __all__ = [
     "lyapunov_batch",
     "quadratic_cost_from_state",
@@ -27,34 +29,29 @@ def rms(y: Array, dt: float) -> Array:
     return out
 
 
-#: Up to this order Lyapunov equations are solved as one batched Kronecker
-#: system; above it, by scipy's Bartels-Stewart solver per member.
+#: Up to this order Lyapunov equations are solved as Kronecker systems in one
+#: compiled loop (:mod:`core.small_lyapunov`); above it, by scipy's
+#: Bartels-Stewart solver per member.
 KRONECKER_MAX_N = 6
 
 
 def lyapunov_batch(A: Array, Qc: Array) -> Array:
     """Solve ``A' P + P A + Qc = 0`` for a batch (N, n, n).
 
-    Small orders (the quarter-car) use one batched Kronecker solve; larger
-    ones (the half-car, n = 14) call ``scipy.linalg.solve_continuous_lyapunov``
-    per member, which is Schur-based and robust.
+    Small orders (the quarter-car) are solved as Kronecker systems by
+    :func:`core.small_lyapunov.lyapunov_small`; larger ones (the half-car,
+    n = 14) call ``scipy.linalg.solve_continuous_lyapunov`` per member, which
+    is Schur-based and robust. Either way a singular equation (two poles
+    summing to zero: the cost integral diverges) gives ``inf``.
     """
     N, n, _ = A.shape
-    if n > KRONECKER_MAX_N:
-        out = np.empty((N, n, n))
-        for i in range(N):
-            Pi = solve_lyapunov(A[i].T, -Qc[i])
-            out[i] = 0.5 * (Pi + Pi.T)
-        return out
-    eye = np.eye(n)
-    At = np.swapaxes(A, 1, 2)
-    # vec(A'P + PA) = (I kron A' + A' kron I) vec(P), row-major vec
-    L = np.einsum("ij,nkl->nikjl", eye, At).reshape(N, n * n, n * n) + np.einsum(
-        "nik,jl->nijkl", At, eye
-    ).reshape(N, n * n, n * n)
-    P = np.linalg.solve(L, -Qc.reshape(N, n * n, 1)).reshape(N, n, n)
-    sym: Array = 0.5 * (P + np.swapaxes(P, 1, 2))
-    return sym
+    if n <= KRONECKER_MAX_N:
+        return lyapunov_small(A, Qc)
+    out = np.empty((N, n, n))
+    for i in range(N):
+        Pi = solve_lyapunov(A[i].T, -Qc[i])
+        out[i] = 0.5 * (Pi + Pi.T)
+    return out
 
 
 def solve_lyapunov(a: Array, q: Array) -> Array:

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.discrete import SampledLaw
-from core.fused import _jit
+from core.jit import jit
 
 __all__ = ["run_law"]
 
@@ -71,7 +71,7 @@ def run_law(law: SampledLaw, Y: npt.ArrayLike) -> Array:
     """
     global _compiled
     if _compiled is None:
-        _compiled = _jit(_run)
+        _compiled = jit(_run)
     Ya = np.ascontiguousarray(np.atleast_2d(np.asarray(Y, dtype=float)))
     out: Array = _compiled(
         np.ascontiguousarray(law.Ac, dtype=float),
