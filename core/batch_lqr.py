@@ -18,10 +18,11 @@ The Newton step is taken in residual form: with ``K0 = R^-1 B' P0`` and
 ``Acl = A - B K0``, the Newton-Kleinman update is ``P1 = P0 + dP`` with
 ``Acl' dP + dP Acl = -Res(P0)``. The update is tiny, so it needs only a few
 correct digits: it is solved through the eigendecomposition of ``Acl``
-(``dP = V^-T [(V' Res V)_ij / -(l_i + l_j)] V^-1``), one batched ``eig``
-that also proves the loop stable. Members where that leaves the residual
-above the tolerance (a nearly defective ``Acl``) are refined again by the
-Schur-based Lyapunov solver, as before.
+(``dP = V^-T [(V' Res V)_ij / -(l_i + l_j)] V^-1``), which the Hamiltonian's
+already holds: the stable eigenvalues and the upper block ``U1`` of their
+eigenvectors (``Acl U1 = U1 diag(l)``, to the residual). Members where that
+leaves the residual above the tolerance (a nearly defective ``Acl``) are
+refined again by the Schur-based Lyapunov solver, as before.
 """
 
 from __future__ import annotations
@@ -79,10 +80,11 @@ def _riccati(A: Array, B: Array, Q: Array, Rinv: Array, P: Array) -> tuple[Array
     return res, np.where(np.isfinite(rel), rel, np.inf)
 
 
-def _stable_subspace_P(H: Array, n: int, finite: Bool) -> tuple[Array, Bool, CArray]:
+def _stable_subspace_P(H: Array, n: int, finite: Bool) -> tuple[Array, Bool, CArray, CArray]:
     """``P = U2 U1^-1`` from the stable eigenvectors of the Hamiltonians ``H``.
 
-    Also returns the stable eigenvalues (N, n): the closed-loop poles of that ``P``'s gain.
+    Also returns the stable eigenvalues (N, n) and ``U1`` (N, n, n): the closed-loop
+    poles of that ``P``'s gain and their eigenvectors (``Acl U1 = U1 diag(l)``).
     """
     N = H.shape[0]
     lam, V = np.linalg.eig(H)
@@ -104,23 +106,22 @@ def _stable_subspace_P(H: Array, n: int, finite: Bool) -> tuple[Array, Bool, CAr
         X = np.linalg.solve(U1t[idx], U2t[idx])
     Pg = np.real(np.swapaxes(X, 1, 2))
     P[idx] = 0.5 * (Pg + np.swapaxes(Pg, 1, 2))
-    return P, good, stable_lam
+    return P, good, stable_lam, U1
 
 
-def _newton_eig(Acl: Array, res: Array) -> tuple[Array, Bool]:
-    """``dP`` with ``Acl' dP + dP Acl = -res``, through ``Acl = V diag(l) V^-1``.
+def _newton_modal(V: CArray, lam: CArray, res: Array) -> Array:
+    """``dP`` with ``Acl' dP + dP Acl = -res``, through ``Acl = V diag(lam) V^-1``.
 
-    Returns ``dP`` and whether every ``Acl`` was stable (Re l < 0).
+    ``V`` and ``lam`` are the Hamiltonian's stable eigenvectors' upper block and
+    eigenvalues: those of the eigenvector solution's loop, to its residual.
     """
-    lam, V = np.linalg.eig(Acl)
-    stable = np.all(lam.real < 0, axis=1)
-    lam = np.where(stable[:, None], lam, -1.0)  # keep the division finite
     Vt = np.swapaxes(V, 1, 2)
     Y = -(Vt @ res @ V) / (lam[:, :, None] + lam[:, None, :])
     # dP = V^-T Y V^-1 = (V^-T (V^-T Y)')'... with two solves against V'
     Z = np.linalg.solve(Vt, Y)  # V^-T Y
     dP = np.real(np.swapaxes(np.linalg.solve(Vt, np.swapaxes(Z, 1, 2)), 1, 2))
-    return 0.5 * (dP + np.swapaxes(dP, 1, 2)), stable
+    out: Array = 0.5 * (dP + np.swapaxes(dP, 1, 2))
+    return out
 
 
 def lqr_batch(
@@ -213,9 +214,9 @@ def _by_hamiltonian(
     H[:, n:, n:] = -A.T
     Bt = B.T[None]
     with np.errstate(all="ignore"):
-        P, good, lam = _stable_subspace_P(H, n, finite)
+        P, good, lam, U1 = _stable_subspace_P(H, n, finite)
         _, rel = _riccati(A, B, Q, Rinv, P)
-        changed = ~good  # members whose P is no longer the eigenvector solution
+        recomputed = ~good  # members whose poles are not the Hamiltonian's eigenvalues
         for _ in range(newton_steps):
             # members already far below the tolerance gain nothing from a step
             idx = np.flatnonzero(good & (rel > _REFINE_BELOW * tol))
@@ -223,27 +224,26 @@ def _by_hamiltonian(
                 break
             Pi, Qi, Ri = P[idx], Q[idx], Rinv[idx]
             res, rel0 = _riccati(A, B, Qi, Ri, Pi)
-            Acl = A[None] - B[None] @ (Ri[:, None, None] * (Bt @ Pi))
-            dP, stable = _newton_eig(Acl, res)
-            P1 = Pi + dP
+            P1 = Pi + _newton_modal(U1[idx], lam[idx], res)
             _, rel1 = _riccati(A, B, Qi, Ri, P1)
-            better = stable & (rel1 <= rel0)
+            better = rel1 <= rel0
             P[idx[better]] = P1[better]
-            changed[idx[better]] = True
             # a nearly defective closed loop: the Schur-based Lyapunov solver instead
-            redo = stable & (np.minimum(rel0, rel1) > tol)
+            redo = np.minimum(rel0, rel1) > tol
             if np.any(redo):
                 j = idx[redo]
                 Kj = Rinv[j, None, None] * (Bt @ P[j])
                 Aj = A[None] - B[None] @ Kj
                 Qk = Q[j] + np.swapaxes(Kj, 1, 2) @ (R[j, None, None] * Kj)
                 P[j] = lyapunov_batch(Aj, Qk)
-                changed[j] = True
+                recomputed[j] = True
             _, rel[idx] = _riccati(A, B, Q[idx], Rinv[idx], P[idx])
         K = Rinv[:, None, None] * (Bt @ P)
         # the Hamiltonian's stable eigenvalues are the poles of the eigenvector solution's
-        # loop (to its residual, <= 1e-12 relative); a refined member's are computed anew
+        # loop to its residual, and of a Newton step's (which moves the gain by a few 1e-12
+        # relative: 7e-15 of the largest pole, half-car, 2026-12-21); the poles of a
+        # member solved by the Lyapunov solver are computed anew
         poles = np.asarray(lam, dtype=complex)
-        if changed.any():
-            poles[changed] = np.linalg.eigvals(A[None] - B[None] @ K[changed])
+        if recomputed.any():
+            poles[recomputed] = np.linalg.eigvals(A[None] - B[None] @ K[recomputed])
     return K, P, poles, good, rel

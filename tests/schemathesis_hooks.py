@@ -37,14 +37,15 @@ them with a 422 naming the rule, as documented. Negative cases are untouched.
   stable linear closed loop (an undamped model is not); so does a simulated
   output-feedback controller (an LQG of weights 1e12 / 1e-13 whose
   composition is numerically unstable diverges, "the response diverged").
-- **sensors**: an ideal sensor ``state:<name>`` needs its ``noise_density``;
-  the sensors must give a Kalman filter whose error is stable (a mode they
-  cannot see through their noise, e.g. the body's height seen only by a
+- **sensors**: each sensor is listed once; an ideal sensor ``state:<name>``
+  needs its ``noise_density``; the sensors must give a Kalman filter whose
+  error is stable (a mode they cannot see through their noise, e.g. the body's height seen only by a
   1e6 m/sqrt(Hz) sensor, has an error pole at the origin).
 - **ref_point**: a multi-objective run's reference point has one entry per
   objective; each variable's lower bound (given or default) is at most its
   upper bound, and above 0 when the variables are log-scaled.
-- **cost weights**: at least one of the cost weights of J is positive.
+- **cost weights**: at least one of the cost weights of J is positive (a
+  multi-objective evaluation's ``problem`` included).
 
 Loaded by ``schemathesis.toml`` (``hooks = "tests.schemathesis_hooks"``) when
 ``st run`` is started from the repository root, and by the test that runs the
@@ -259,6 +260,9 @@ def _stable_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 
 def _sensor_rule(spec: dict[str, Any]) -> str | None:
+    names = [s.get("name") for s in spec.get("sensors") or [] if isinstance(s, dict)]
+    if len(set(map(str, names))) < len(names):
+        return "sensors"  # each sensor once
     for sensor in spec.get("sensors") or []:
         if (
             isinstance(sensor, dict)
@@ -378,9 +382,13 @@ def _sample_rate_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 
 def _cost_rule(body: dict[str, Any]) -> str | None:
-    w = body.get("cost_weights")
-    if isinstance(w, dict) and w and all(x == 0 for x in w.values() if x is not None):
-        return "cost weights"
+    problem = body.get("problem")  # a multi-objective evaluation's weights are its problem's
+    for w in (
+        body.get("cost_weights"),
+        problem.get("cost_weights") if isinstance(problem, dict) else None,
+    ):
+        if isinstance(w, dict) and w and all(x == 0 for x in w.values() if x is not None):
+            return "cost weights"
     return None
 
 

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 
 from tests.schemathesis_hooks import documented_rule_broken
 
@@ -43,6 +44,29 @@ def test_the_hook_rules_refuse_what_the_service_refuses() -> None:
         documented_rule_broken("/api/design/place", {"poles": [[-1, 0], [-2, 0], [-3, 0], [-4, 0]]})
         is None
     )
+
+
+def test_sensors_once_and_a_problem_s_cost_weights_are_rules_the_service_keeps(
+    client: TestClient,
+) -> None:
+    # two rules the CLI's generated cases found undocumented (2026-12-21): the service
+    # answers 422 naming the field; the hooks now name the rule, and pass the mended twin
+    sensors = [{"name": "body_acceleration"}, {"name": "body_acceleration"}]
+    body = {"controller": {"kind": "static_output", "Q_diag": [1.0] * 4, "R": 1e-6,
+                           "sensors": sensors}}  # fmt: skip
+    assert documented_rule_broken("/api/simulate", body) == "sensors"
+    r = client.post("/api/simulate", json=body)
+    assert r.status_code == 422 and "listed twice" in r.json()["error"]["message"]
+    body["controller"]["sensors"] = sensors[:1]
+    assert documented_rule_broken("/api/simulate", body) is None
+    zero = {"q1_force": 0.0, "q2_position": 0.0, "q3_velocity": 0.0}
+    body = {"controllers": {}, "problem": {"cost_weights": zero, "population": 8}}
+    assert documented_rule_broken("/api/pareto/evaluate", body) == "cost weights"
+    r = client.post("/api/pareto/evaluate", json=body)
+    assert r.status_code == 422
+    assert r.json()["error"]["details"][0]["loc"] == ["body", "problem", "cost_weights"]
+    body["problem"]["cost_weights"] = {**zero, "q2_position": 1.0}
+    assert documented_rule_broken("/api/pareto/evaluate", body) is None
 
 
 #: The st run's own limit. It took 435 s in one CI run and over 850 s in another on this
