@@ -30,10 +30,10 @@ sign ``(-1)^n``, whose roots ``w_j`` give the closed-loop poles
 :data:`MAX_ORDER` whose controllability matrix is well conditioned, checks
 every member's Riccati residual, and solves the rare member it does not
 accept by the Hamiltonian's eigenvectors instead. On the paper's GA
-(quarter-car, 80 weightings a generation) it takes 0.3 ms where the
-Hamiltonian's batched eigendecomposition and its refinement took 1.8 ms,
-with residuals about 1e-15 instead of 1e-12 (2026-12-21, this 2-core
-machine).
+(quarter-car, 80 weightings a generation) ``lqr_batch`` takes 0.39 ms
+where the Hamiltonian's batched eigendecomposition and its refinement took
+1.89 ms, with residuals about 1e-15 instead of 1e-12 (2026-12-21, this
+2-core machine, best of 7 x 50 calls).
 """
 
 from __future__ import annotations
