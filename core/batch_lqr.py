@@ -182,7 +182,7 @@ def lqr_batch(
         rest = np.flatnonzero(~take)
     if rest.size:
         Kh, Ph, lam_h, good_h, rel_h = _by_hamiltonian(
-            A, B, Q[rest], R[rest], finite[rest], newton_steps=newton_steps, tol=tol
+            A, B, Q[rest], R[rest], Rinv[rest], finite[rest], newton_steps=newton_steps, tol=tol
         )
         K[rest], P[rest], poles[rest], good[rest], residual[rest] = Kh, Ph, lam_h, good_h, rel_h
     ok = (
@@ -197,7 +197,15 @@ def lqr_batch(
 
 
 def _by_hamiltonian(
-    A: Array, B: Array, Q: Array, R: Array, finite: Bool, *, newton_steps: int, tol: float
+    A: Array,
+    B: Array,
+    Q: Array,
+    R: Array,
+    Rinv: Array,
+    finite: Bool,
+    *,
+    newton_steps: int,
+    tol: float,
 ) -> tuple[Array, Array, CArray, Bool, Array]:
     """``K, P, poles, good, residual`` from the Hamiltonian's stable eigenvectors (docstring).
 
@@ -205,7 +213,6 @@ def _by_hamiltonian(
     """
     N = Q.shape[0]
     n = A.shape[0]
-    Rinv = 1.0 / R
     G = B @ B.T  # (n, n); B R^-1 B' = Rinv * G
     H = np.empty((N, 2 * n, 2 * n))
     H[:, :n, :n] = A

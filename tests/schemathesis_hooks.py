@@ -39,8 +39,9 @@ them with a 422 naming the rule, as documented. Negative cases are untouched.
   composition is numerically unstable diverges, "the response diverged").
 - **sensors**: each sensor is listed once; an ideal sensor ``state:<name>``
   needs its ``noise_density``; the sensors must give a Kalman filter whose
-  error is stable (a mode they cannot see through their noise, e.g. the body's height seen only by a
-  1e6 m/sqrt(Hz) sensor, has an error pole at the origin).
+  error is stable (a mode they cannot see through their noise, e.g. the
+  body's height seen only by a 1e6 m/sqrt(Hz) sensor, has an error pole at
+  the origin).
 - **ref_point**: a multi-objective run's reference point has one entry per
   objective; each variable's lower bound (given or default) is at most its
   upper bound, and above 0 when the variables are log-scaled.
@@ -260,15 +261,12 @@ def _stable_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 
 def _sensor_rule(spec: dict[str, Any]) -> str | None:
-    names = [s.get("name") for s in spec.get("sensors") or [] if isinstance(s, dict)]
-    if len(set(map(str, names))) < len(names):
+    sensors = [s for s in spec.get("sensors") or [] if isinstance(s, dict)]
+    names = [str(s.get("name", "")) for s in sensors]
+    if len(set(names)) < len(names):
         return "sensors"  # each sensor once
-    for sensor in spec.get("sensors") or []:
-        if (
-            isinstance(sensor, dict)
-            and str(sensor.get("name", "")).startswith("state:")
-            and sensor.get("noise_density") is None
-        ):
+    for name, sensor in zip(names, sensors, strict=True):
+        if name.startswith("state:") and sensor.get("noise_density") is None:
             return "sensors"
     return None
 
