@@ -158,7 +158,8 @@ class DesignCreate(VehicleSpec):
         default=None,
         max_length=MAX_PROVENANCE_KEYS,
         description="Free-form origin (job id and seed are filled in for job refs); at most "
-        f"{MAX_PROVENANCE_KEYS} keys and {MAX_PROVENANCE_BYTES} bytes as JSON, finite numbers",
+        f"{MAX_PROVENANCE_KEYS} keys and {MAX_PROVENANCE_BYTES} bytes as JSON, finite numbers, "
+        "integers within 64 bits",
     )
 
     @field_validator("provenance")
@@ -166,7 +167,7 @@ class DesignCreate(VehicleSpec):
     def _bounded(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
         if v is None:
             return v
-        bad = _first_unstorable(v)
+        bad = unstorable_reason(v)
         if bad is not None:
             raise ValueError(bad)
         size = len(orjson.dumps(v))
@@ -175,15 +176,19 @@ class DesignCreate(VehicleSpec):
         return v
 
 
-def _first_unstorable(x: Any) -> str | None:
-    """Why ``x`` cannot be stored as JSON (NaN, inf, an integer beyond 64 bits), or None."""
+def unstorable_reason(x: Any) -> str | None:
+    """Why ``x`` cannot be stored as JSON (NaN, inf, an integer beyond 64 bits), or None.
+
+    A design's ``provenance`` is refused for it (422); the schema cannot bound every
+    number of a free-form object (README "API rules").
+    """
     if isinstance(x, float) and not math.isfinite(x):
         return "numbers must be finite (no NaN or Infinity)"
     if isinstance(x, int) and not isinstance(x, bool) and not -(2**63) <= x < 2**64:
         return "integers must fit in 64 bits"
     values = x.values() if isinstance(x, dict) else x if isinstance(x, list) else ()
     for item in values:
-        why = _first_unstorable(item)
+        why = unstorable_reason(item)
         if why is not None:
             return why
     return None

@@ -47,6 +47,8 @@ them with a 422 naming the rule, as documented. Negative cases are untouched.
   upper bound, and above 0 when the variables are log-scaled.
 - **cost weights**: at least one of the cost weights of J is positive (a
   multi-objective evaluation's ``problem`` included).
+- **provenance**: a stored design's free-form ``provenance`` holds finite
+  numbers and integers within 64 bits (what JSON storage keeps exactly).
 
 Loaded by ``schemathesis.toml`` (``hooks = "tests.schemathesis_hooks"``) when
 ``st run`` is started from the repository root, and by the test that runs the
@@ -60,6 +62,7 @@ from typing import Any
 import numpy as np
 import schemathesis
 
+from app.schemas import unstorable_reason
 from app.settings import Settings
 from core.design import validate_weights
 from core.errors import EngineError
@@ -408,6 +411,8 @@ def documented_rule_broken(path: str, body: Any) -> str | None:
     try:
         if _zero_step(body):
             return "step height"
+        if unstorable_reason(body.get("provenance")) is not None:
+            return "provenance"
         return _cost_rule(body) or _rule(path, body)
     except Exception:  # a hook never fails a case: the server answers it
         return None

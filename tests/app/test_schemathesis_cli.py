@@ -69,6 +69,26 @@ def test_sensors_once_and_a_problem_s_cost_weights_are_rules_the_service_keeps(
     assert documented_rule_broken("/api/pareto/evaluate", body) is None
 
 
+def test_a_provenance_integer_beyond_64_bits_is_a_rule_the_service_keeps(
+    client: TestClient,
+) -> None:
+    # found by the CLI's stateful phase (2026-12-21): a 35-digit integer in a design's
+    # provenance is schema-valid, and the service answers it 422 naming the field
+    body = {"name": "d", "controller": {"kind": "passive"},
+            "provenance": {"run": [[10602950490752051844421485955383296], {"ok": 1}]}}  # fmt: skip
+    assert documented_rule_broken("/api/designs", body) == "provenance"
+    r = client.post("/api/designs", json=body)
+    assert r.status_code == 422
+    assert r.json()["error"]["details"][0]["loc"] == ["body", "provenance"]
+    assert "64 bits" in r.json()["error"]["message"]
+    body["provenance"]["run"][0] = [2**64 - 1, -(2**63)]  # the bounds themselves are kept
+    assert documented_rule_broken("/api/designs", body) is None
+    r = client.post("/api/designs", json=body)
+    assert r.status_code == 201, r.text
+    got = client.get(f"/api/designs/{r.json()['id']}").json()["provenance"]
+    assert got["run"][0] == [2**64 - 1, -(2**63)]
+
+
 #: The st run's own limit. It took 435 s in one CI run and over 850 s in another on this
 #: shared 2-core machine, whose speed moves by up to 2x within the hour (README, Speed).
 ST_TIMEOUT_S = 1500
