@@ -12,7 +12,6 @@ holding a connection open).
 from __future__ import annotations
 
 import asyncio
-import time
 
 import numpy as np
 from starlette.datastructures import Headers
@@ -109,36 +108,27 @@ class BodyLimitMiddleware:
             if int(declared) > self.max_bytes:
                 await self._too_large(scope, receive, send, int(declared))
                 return
-        chunks: list[bytes] = []
-        size = 0
-        deadline = None if self.timeout_s is None else time.monotonic() + self.timeout_s
-        while True:
-            if deadline is None:
-                message = await receive()
-            else:
-                try:
-                    message = await asyncio.wait_for(receive(), deadline - time.monotonic())
-                except TimeoutError:
-                    await self._refuse(
-                        scope,
-                        receive,
-                        send,
-                        408,
-                        f"not received within {self.timeout_s:g} s (setting body_timeout_s)",
-                        code="body_timeout",
-                        headers={"Connection": "close"},
-                    )
-                    return
-            if message["type"] == "http.disconnect":
-                return  # the client left; nothing to answer
-            chunk = message.get("body", b"")
-            size += len(chunk)
-            if size > self.max_bytes:
-                await self._too_large(scope, receive, send, None)
-                return
-            chunks.append(chunk)
-            if not message.get("more_body", False):
-                break
+        try:
+            # one timeout for the whole body (asyncio.timeout: no task per message, unlike
+            # wait_for); the answers to a refused body are sent outside it
+            async with asyncio.timeout(self.timeout_s):
+                chunks = await self._read(receive)
+        except TimeoutError:
+            await self._refuse(
+                scope,
+                receive,
+                send,
+                408,
+                f"not received within {self.timeout_s:g} s (setting body_timeout_s)",
+                code="body_timeout",
+                headers={"Connection": "close"},
+            )
+            return
+        if chunks is None:
+            return  # the client left; nothing to answer
+        if isinstance(chunks, int):
+            await self._too_large(scope, receive, send, None)
+            return
         body = b"".join(chunks)
         if body and _is_json(headers.get("content-type")):
             depth = json_depth(body, at_most=self.max_depth)
@@ -177,6 +167,22 @@ class BodyLimitMiddleware:
             f"{size}more than the limit {self.max_bytes} bytes (setting max_body_bytes)",
             headers={"Connection": "close"},
         )
+
+    async def _read(self, receive: Receive) -> list[bytes] | int | None:
+        """The body's chunks; None if the client left, the size so far beyond ``max_bytes``."""
+        chunks: list[bytes] = []
+        size = 0
+        while True:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return None
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_bytes:
+                return size
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                return chunks
 
     @staticmethod
     async def _refuse(

@@ -1,4 +1,9 @@
-"""Dependencies shared by the routes."""
+"""Dependencies shared by the routes.
+
+They only read ``app.state``, so they are coroutines: FastAPI runs a plain
+function dependency in its thread pool, a hop of 0.05-0.1 ms a dependency
+on every request.
+"""
 
 from __future__ import annotations
 
@@ -13,17 +18,17 @@ from app.store import Store
 __all__ = ["RunnerDep", "SettingsDep", "StoreDep"]
 
 
-def _store(request: Request) -> Store:
+async def _store(request: Request) -> Store:
     store: Store = request.app.state.store
     return store
 
 
-def _runner(request: Request) -> JobRunner:
+async def _runner(request: Request) -> JobRunner:
     runner: JobRunner = request.app.state.runner
     return runner
 
 
-def _settings(request: Request) -> Settings:
+async def _settings(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -166,6 +167,13 @@ def wk_state_space(*, weighting: WkParameters = WK) -> tuple[Array, Array, Array
     A, B, C, D : ndarray
         Shapes (8, 8), (8, 1), (1, 8), (1, 1).
     """
+    A, B, C, D = _wk_realisation(weighting)
+    return A.copy(), B.copy(), C.copy(), D.copy()
+
+
+@lru_cache(maxsize=8)
+def _wk_realisation(weighting: WkParameters) -> tuple[Array, Array, Array, Array]:
+    """:func:`wk_state_space`, built once per weighting (read-only arrays)."""
     A = np.zeros((8, 8))
     B = np.zeros((8, 1))
     # the input of section i is c_prev x + d_prev u: carry it as a row over [x, u]
@@ -187,7 +195,10 @@ def wk_state_space(*, weighting: WkParameters = WK) -> tuple[Array, Array, Array
         out[j + 1] = (b1 - b2 * a1) / w
         out += b2 * feed
         feed = out
-    return A, B, feed[None, :8].copy(), feed[None, 8:].copy()
+    parts = (A, B, feed[None, :8].copy(), feed[None, 8:].copy())
+    for a in parts:
+        a.flags.writeable = False
+    return parts
 
 
 def wk_cascade(
@@ -226,7 +237,7 @@ def wk_cascade(
     at 1 ms: about 20 us instead of 2 ms). Powers of two scale exactly: the
     outputs are the same to rounding.
     """
-    Aw, Bw, Cw, Dw = wk_state_space(weighting=weighting)
+    Aw, Bw, Cw, Dw = _wk_realisation(weighting)
     N, n, _ = A.shape
     nw, k = Aw.shape[0], len(wk_rows)
     na, p0 = n + k * nw, len(rows)
@@ -425,7 +436,7 @@ def weighted_rms(a_w: npt.ArrayLike, dt: float) -> float:
 def vdv(a_w: npt.ArrayLike, dt: float) -> float:
     """Vibration dose value ``(int a_w^4 dt)^(1/4)`` [m/s^1.75], trapezoidal rule."""
     x = _check_signal(a_w, dt, "a_w").reshape(-1)
-    return float(np.trapezoid(x**4, dx=dt) ** 0.25)
+    return float(np.trapezoid(np.square(np.square(x)), dx=dt) ** 0.25)  # as the kernel's
 
 
 def running_rms(a_w: npt.ArrayLike, dt: float, *, window_s: float = MTVV_WINDOW_S) -> Array:

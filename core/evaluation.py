@@ -222,8 +222,10 @@ def _step_metrics(
     sgn = np.where(yf < 0, -1.0, 1.0)
     af = np.abs(yf)
     out: dict[str, Array] = {}
+    # y times a sign of +1 is y: the copies are skipped then (the usual positive step)
+    signed = y if np.all(sgn > 0) else y * sgn[:, None]
     if "body_position_overshoot_pct" in keys:
-        peak_ref = np.max(y * math.copysign(1.0, h), axis=1)
+        peak_ref = np.max(y if math.copysign(1.0, h) > 0 else -y, axis=1)
         out["body_position_overshoot_pct"] = np.maximum(0.0, (peak_ref - ah) / ah) * 100.0
     if "body_position_settling_time_s" in keys:
         out["body_position_settling_time_s"] = _last_exit(
@@ -233,18 +235,16 @@ def _step_metrics(
         band_f = SETTLING_BAND * np.where(af > 0, af, np.max(np.abs(y), axis=1))
         out["body_position_settling_time_final_s"] = _last_exit(t, y, yf, band_f)
     if set(keys) & {"body_position_overshoot_final_pct", "body_position_peak_time_s"}:
-        ys = y * sgn[:, None]
-        kpk = np.argmax(ys, axis=1)
-        peak_f = ys[np.arange(N), kpk]
+        kpk = np.argmax(signed, axis=1)
+        peak_f = signed[np.arange(N), kpk]
         safe = np.where(af > 0, af, 1.0)
         out["body_position_overshoot_final_pct"] = np.where(
             af > 0, np.maximum(0.0, (peak_f - af) / safe) * 100.0, 0.0
         )
         out["body_position_peak_time_s"] = t[kpk]
     if "body_position_rise_time_s" in keys:
-        ys = y * sgn[:, None]
-        out["body_position_rise_time_s"] = _first_crossing(t, ys, 0.9 * af) - _first_crossing(
-            t, ys, 0.1 * af
+        out["body_position_rise_time_s"] = _first_crossing(t, signed, 0.9 * af) - _first_crossing(
+            t, signed, 0.1 * af
         )
     out["body_position_final_m"] = yf
     return {k: v for k, v in out.items() if k in keys}
@@ -283,6 +283,7 @@ def reduce_outputs(
     final: dict[str, Array] | None,
     weights: CostWeights,
     weighted: dict[str, Array] | None = None,
+    block: tuple[Array, Sequence[str]] | None = None,
 ) -> dict[str, Array]:
     """The signal metrics ``keys`` of trajectories ``outputs`` (each (N, T)).
 
@@ -306,13 +307,16 @@ def reduce_outputs(
     weighted : dict of str to ndarray (N, T), optional
         Wk-weighted versions of acceleration outputs; those not given are
         weighted from their samples (:func:`core.comfort.weight_wk`).
+    block : tuple of ndarray (N, P, T) and P output names, optional
+        The same outputs as one array (a simulation's): the peaks and RMS
+        values of its rows are then taken in one pass each, the same values
+        as row by row.
 
     Returns
     -------
     dict of str to ndarray (N,)
     """
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0
-    duration = dt * (t.size - 1)
     out: dict[str, Array] = {}
     keyset = set(keys)
     if (
@@ -326,6 +330,7 @@ def reduce_outputs(
     ess = "body_position_steady_state_error_pct"
     if ess in keyset and reference is not None and final is not None:
         out[ess] = np.abs(reference - final["body_position"]) / abs(reference) * 100.0
+    sigs = _Signals(model, t, outputs, weighted, block)
     for k in keyset:
         m = METRICS[k]
         if m.applies != "any" or k in out:
@@ -347,53 +352,155 @@ def reduce_outputs(
         if m.signal == "tyre_load_worst":
             assert model is not None
             tyres = [n for n in model.output_names if n.startswith("tyre_deflection")]
-            loads = [_tyre_load(model, n, outputs[n]) for n in tyres]
-            out[k] = np.max(np.stack([rms(x, dt) for x in loads]), axis=0)
+            out[k] = np.max(np.stack([sigs.stat(f"tyre_load:{n}", "rms") for n in tyres]), axis=0)
             continue
-        sig = SIGNALS[m.signal]
-        if m.signal == "power":
-            y = outputs["actuator_force"] * outputs["working_space_rate"]
-        elif m.signal.startswith("tyre_load"):
-            assert model is not None
-            y = _tyre_load(model, sig.output, outputs[sig.output])
-        else:
-            y = outputs[sig.output] * sig.scale
-        if m.stat == "peak":
-            out[k] = np.max(np.abs(y), axis=-1)
-        elif m.stat == "rms":
-            out[k] = rms(y, dt)
-        elif m.stat == "max":
-            out[k] = np.max(y, axis=-1)
-        elif m.stat == "mean":
-            out[k] = np.asarray(np.trapezoid(y, dx=dt, axis=-1)) / duration
-        elif m.stat == "mean_positive":
-            out[k] = np.asarray(np.trapezoid(np.maximum(y, 0.0), dx=dt, axis=-1)) / duration
-        elif m.stat == "liftoff_time":
-            out[k] = _first_crossing(t, y, np.ones(y.shape[0]))
-        elif m.stat.startswith("wk_"):
-            aw = None if weighted is None else weighted.get(sig.output)
-            if aw is None:
-                aw = np.stack([weight_wk(np.ascontiguousarray(row), dt) for row in y])
-                if weighted is not None:
-                    weighted[sig.output] = aw
-            out[k] = _wk_stat(m.stat, aw, dt)
+        if m.stat.startswith("wk_"):
+            out[k] = sigs.wk_stat(SIGNALS[m.signal].output, m.stat)
+        elif m.stat in _PLAIN_STATS:
+            out[k] = sigs.stat(m.signal, m.stat)
         else:  # pragma: no cover - the registry has no other statistic
             raise ScenarioError(f"no reduction for the statistic {m.stat!r}")
     return out
 
 
+#: Statistics of a signal :class:`_Signals` computes (the Wk ones apart).
+_PLAIN_STATS = frozenset({"peak", "rms", "max", "mean", "mean_positive", "liftoff_time"})
+
+
+class _Signals:
+    """The signals of one :func:`reduce_outputs` call and their statistics, each computed once.
+
+    Several metrics read one signal (a tyre load has five, the weighted body
+    acceleration five) and several read one statistic (the Wk crest factor
+    is the weighted peak over the weighted RMS); each is computed on first
+    use with the same arithmetic as alone, so the values do not depend on
+    which other metrics are asked for.
+    """
+
+    def __init__(
+        self,
+        model: StateSpaceModel | None,
+        t: Array,
+        outputs: dict[str, Array],
+        weighted: dict[str, Array] | None,
+        block: tuple[Array, Sequence[str]] | None = None,
+    ) -> None:
+        self.model, self.t, self.outputs, self.weighted = model, t, outputs, weighted
+        self.block = block
+        self.dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+        self.duration = self.dt * (t.size - 1)
+        self._signals: dict[str, Array] = {}
+        self._stats: dict[tuple[str, str], Array] = {}
+        self._block_stats: dict[str, Array] = {}
+
+    def _block_row(self, name: str) -> int | None:
+        """The row of :attr:`block` that is signal ``name`` unscaled, if any."""
+        sig = SIGNALS.get(name)
+        if self.block is None or sig is None or sig.scale != 1.0:
+            return None
+        if name == "power" or name.startswith("tyre_load"):
+            return None  # derived signals
+        names = self.block[1]
+        return names.index(sig.output) if sig.output in names else None
+
+    def signal(self, name: str) -> Array:
+        """Signal ``name`` (a registry signal, or ``tyre_load:<output>``), (N, T)."""
+        y = self._signals.get(name)
+        if y is None:
+            y = self._signal(name)
+            self._signals[name] = y
+        return y
+
+    def _signal(self, name: str) -> Array:
+        if name.startswith("tyre_load:"):
+            assert self.model is not None
+            output = name.removeprefix("tyre_load:")
+            return _tyre_load(self.model, output, self.outputs[output])
+        if name == "power":
+            out: Array = self.outputs["actuator_force"] * self.outputs["working_space_rate"]
+            return out
+        sig = SIGNALS[name]
+        if sig.name.startswith("tyre_load"):
+            return self.signal(f"tyre_load:{sig.output}")
+        y = self.outputs[sig.output]
+        return y if sig.scale == 1.0 else y * sig.scale  # x * 1.0 is x: skip the copy
+
+    def stat(self, name: str, stat: str) -> Array:
+        """Statistic ``stat`` (peak, rms, max, mean, mean_positive, liftoff_time) of a signal."""
+        key = (name, stat)
+        v = self._stats.get(key)
+        row = self._block_row(name) if v is None and stat in ("peak", "rms") else None
+        if row is not None:
+            assert self.block is not None
+            whole = self._block_stats.get(stat)
+            if whole is None:  # per row, bit for bit as one row alone (pairwise sums by row)
+                Y = self.block[0]
+                whole = np.max(np.abs(Y), axis=-1) if stat == "peak" else rms(Y, self.dt)
+                self._block_stats[stat] = whole
+            v = whole[:, row]
+            self._stats[key] = v
+        if v is None:
+            y = self.signal(name)
+            dt = self.dt
+            if stat == "peak":
+                v = np.max(np.abs(y), axis=-1)
+            elif stat == "rms":
+                v = rms(y, dt)
+            elif stat == "max":
+                v = np.max(y, axis=-1)
+            elif stat == "mean":
+                v = np.asarray(np.trapezoid(y, dx=dt, axis=-1)) / self.duration
+            elif stat == "mean_positive":
+                v = np.asarray(np.trapezoid(np.maximum(y, 0.0), dx=dt, axis=-1)) / self.duration
+            else:  # liftoff_time
+                v = _first_crossing(self.t, y, np.ones(y.shape[0]))
+            self._stats[key] = v
+        return v
+
+    def wk_stat(self, output: str, stat: str) -> Array:
+        """ISO 2631-1 statistic ``stat`` of ``output`` weighted by Wk (:mod:`core.comfort`)."""
+        key = (f"wk:{output}", stat)
+        v = self._stats.get(key)
+        if v is not None:
+            return v
+        if stat == "wk_crest":
+            peak, a_rms = self.wk_stat(output, "wk_peak"), self.wk_stat(output, "wk_rms")
+            v = np.where(a_rms > 0, peak / np.where(a_rms > 0, a_rms, 1.0), np.nan)
+        else:
+            v = _wk_stat(stat, self._weighted(output), self.dt)
+        self._stats[key] = v
+        return v
+
+    def _weighted(self, output: str) -> Array:
+        aw = None if self.weighted is None else self.weighted.get(output)
+        if aw is None:
+            y = self.signal(_WK_SIGNAL[output])
+            aw = np.stack([weight_wk(np.ascontiguousarray(row), self.dt) for row in y])
+            if self.weighted is not None:
+                self.weighted[output] = aw
+        return aw
+
+
+#: The registry signal of each output a Wk statistic weights.
+_WK_SIGNAL = {
+    SIGNALS[m.signal].output: m.signal for m in METRICS.values() if m.stat.startswith("wk_")
+}
+
+
 def _wk_stat(stat: str, aw: Array, dt: float) -> Array:
     """ISO 2631-1 statistics of weighted signals ``aw`` (N, T) (:mod:`core.comfort`)."""
-    a_rms = rms(aw, dt)
     if stat == "wk_rms":
-        return a_rms
+        return rms(aw, dt)
     if stat == "wk_peak":
         out: Array = np.max(np.abs(aw), axis=-1)
         return out
     if stat == "wk_vdv":
-        vdv: Array = np.asarray(np.trapezoid(aw**4, dx=dt, axis=-1)) ** 0.25
+        # the fourth power as a squared square: exact to an ulp, and numpy's pow for ** 4
+        # costs 60 ns an element (0.3 ms for 5 s on 1 ms), the squares 0.5 ns
+        vdv: Array = np.asarray(np.trapezoid(np.square(np.square(aw)), dx=dt, axis=-1)) ** 0.25
         return vdv
     if stat == "wk_crest":
+        a_rms = rms(aw, dt)
         peak = np.max(np.abs(aw), axis=-1)
         return np.where(a_rms > 0, peak / np.where(a_rms > 0, a_rms, 1.0), np.nan)
     # wk_mtvv: the largest 1 s running RMS (as core.comfort.running_rms), none below 1 s
@@ -524,6 +631,7 @@ class _TrajectoryPass:
             final=final,
             weights=self.weights,
             weighted=weighted,
+            block=(Y[:, : len(self.rows)], self.names),
         )
         return red, outs, weighted
 
@@ -849,7 +957,7 @@ def evaluate(
         _TrajectoryPass if (path == "trajectory" or simulator is not simulate_batch) else _FusedPass
     )
     pass_ = run(model, sim_keys, keep, step, weights, simulator)
-    kept = {o: np.full((N, t.size), np.nan) for o in keep}
+    kept: dict[str, Array] = {}
     kept_w: dict[str, Array] = {}
     simulated = np.zeros(N, dtype=bool)
     if todo.size and (pass_.names or keep):
@@ -866,11 +974,21 @@ def evaluate(
                 if METRICS[k].applies == "step":
                     v = np.where(ok, v, np.nan)  # no final value without stability
                 values[k][idx] = v
+            whole = idx.size == N  # every loop in this pass: its arrays as they are
             for o in keep:
-                kept[o][idx] = outs[o]
+                if whole:
+                    kept[o] = outs[o]
+                else:
+                    kept.setdefault(o, np.full((N, t.size), np.nan))[idx] = outs[o]
                 if o in weighted:
-                    kept_w.setdefault(o, np.full((N, t.size), np.nan))[idx] = weighted[o]
+                    if whole:
+                        kept_w[o] = weighted[o]
+                    else:
+                        kept_w.setdefault(o, np.full((N, t.size), np.nan))[idx] = weighted[o]
             simulated[idx] = True
+    for o in keep:
+        if o not in kept:  # nothing simulated
+            kept[o] = np.full((N, t.size), np.nan)
     if step and "cost_j_s" in values and np.any(stable):
         idx = np.flatnonzero(stable)
         cost_rows = [model.output_index(o) for o in COST_OUTPUTS]

@@ -120,6 +120,7 @@ def assess(
     poles: Sequence[complex] | npt.NDArray[np.complex128] | None = None,
     road_metrics: Mapping[str, float | None] | None = None,
     controller: str = "the design",
+    conditioning: tuple[float, float] | None = None,
 ) -> Feasibility:
     """The feasibility verdict of the state feedback ``u = -K x`` on ``model``.
 
@@ -142,6 +143,8 @@ def assess(
         passive one's, would leave the road.
     controller : str
         Named in the messages ("FSFB", "GA-LQR", ...).
+    conditioning : tuple of float, optional
+        :func:`closed_loop_conditioning` of ``K`` (default: computed).
 
     Returns
     -------
@@ -172,7 +175,7 @@ def assess(
                 f"(pole {complex(worst):.4g} has Re >= 0)",
             )
         )
-    cv, ca = closed_loop_conditioning(model, Kr)
+    cv, ca = closed_loop_conditioning(model, Kr) if conditioning is None else conditioning
     if cv > MAX_EIGENVECTOR_CONDITION:
         issues.append(
             FeasibilityIssue(

@@ -84,7 +84,8 @@ def _constant_run(
     """Outputs of ``L`` steps of ``x[k+1] = Ad x[k] + g`` from ``e0``, written to ``out``.
 
     With ``e_j`` the state ``j`` steps in, ``e_{kB+j} = Ad^(kB) (e_j - e_0) + e_(kB)``:
-    the first block of ``B`` states is stepped, the block starts ``e_(kB)``
+    the first block of ``B`` states is built by the same doubling (``log2 B``
+    products instead of ``B`` steps), the block starts ``e_(kB)``
     follow from ``e_(k+1)B = Ad^B (e_(kB) - e_0) + e_B``, and every output
     sample is then one entry of a single batched product
     ``[C Ad^(kB), C e_(kB) + D w] @ [e_j - e_0; 1]``. No state trajectory is
@@ -108,10 +109,18 @@ def _constant_run(
     K = -(-(L + 1) // B)
     E = np.empty((N, n, B))
     E[:, :, 0] = e0
-    x = e0[..., None]
-    for j in range(1, B):
-        x = Ad @ x + g[..., None]
-        E[:, :, j] = x[..., 0]
+    # the first block by doubling as well: with e_0 .. e_(m-1) known,
+    # e_(m+j) = Ad^m (e_j - e_0) + e_m, one batched product per doubling
+    m, Pm = 1, Ad
+    while m < B:
+        em = (Ad @ E[:, :, m - 1 : m])[..., 0] + g
+        take = min(m, B - m)
+        E[:, :, m : m + take] = Pm @ (E[:, :, :take] - e0[..., None]) + em[..., None]
+        m += take
+        if m < B:
+            Pm = Pm @ Pm
+            Pm[np.abs(Pm) < _TINY] = 0.0
+    x = E[:, :, B - 1 :]
     AdB = np.linalg.matrix_power(Ad, B)
     eB = (Ad @ x)[..., 0] + g
     # C Ad^(kB) and Ad^(kB) d_1 for every block k, by doubling both sequences:

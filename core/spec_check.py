@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -35,7 +36,7 @@ import numpy.typing as npt
 from core.design import stack_closed_loops
 from core.errors import SimulationError
 from core.evaluation import SINGLE_LOOP_PATH, evaluate, evaluate_columns, finite_or_none
-from core.feasibility import Feasibility, FeasibilityIssue, assess
+from core.feasibility import Feasibility, FeasibilityIssue, assess, closed_loop_conditioning
 from core.ga_config import default_scenario
 from core.memo import LRU, digest
 from core.model import StateSpaceModel
@@ -94,6 +95,12 @@ class SpecScenario:
 
 def spec_scenarios(vehicle: str) -> dict[str, SpecScenario]:
     """The step and comfort scenarios of ``vehicle`` (see the module docstring)."""
+    return dict(_spec_scenarios(vehicle))
+
+
+@lru_cache(maxsize=16)
+def _spec_scenarios(vehicle: str) -> dict[str, SpecScenario]:
+    """:func:`spec_scenarios`, built once per vehicle (a response reads them four times)."""
     v = vehicle_of_name(vehicle)
     step = SpecScenario(
         "step",
@@ -250,10 +257,25 @@ def _check_keys(model: StateSpaceModel) -> dict[str, list[str]]:
     return {k: list(dict.fromkeys(v)) for k, v in keys.items()}
 
 
+@dataclass(frozen=True)
+class _Rows:
+    """What a spec check of one gain computes, before any spec is read.
+
+    ``rows``: the metrics each spec scenario needs; ``diverged``: a message per scenario
+    whose response diverged; ``poles`` and ``conditioning``: the closed loop's
+    (:func:`core.feasibility.closed_loop_conditioning`), for the feasibility verdict.
+    """
+
+    rows: dict[str, dict[str, float | None]]
+    diverged: tuple[str, ...]
+    poles: npt.NDArray[np.complex128]
+    conditioning: tuple[float, float]
+
+
 #: A design's metric rows on its spec scenarios. They depend on the model, the gain and the
 #: cost weights only, not on the specs or on the road a response is asked for, and the
 #: dashboard asks again for the same designs (a spec edited, a tab shown, a design compared).
-_ROWS: LRU[bytes, tuple[dict[str, dict[str, float | None]], tuple[str, ...]]] = LRU(256)
+_ROWS: LRU[bytes, _Rows] = LRU(256)
 
 
 def _scenario_rows(
@@ -263,14 +285,15 @@ def _scenario_rows(
     weights: CostWeights | None,
     controller: str,
     known: Mapping[str, Mapping[str, float | None]] | None = None,
-) -> tuple[dict[str, dict[str, float | None]], tuple[str, ...]]:
-    """The metrics each spec scenario needs, and a message per scenario that diverged.
+) -> _Rows:
+    """The metrics each spec scenario needs, a message per scenario that diverged, and
+    the closed loop's poles and conditioning (kept: see :data:`_ROWS`).
 
     ``known``: rows of scenarios already evaluated for this gain (a response on the
     step scenario itself), taken as they are where they hold every metric needed.
     """
 
-    def compute() -> tuple[dict[str, dict[str, float | None]], tuple[str, ...]]:
+    def compute() -> _Rows:
         cl = stack_closed_loops(model, K[None])
         needed = _check_keys(model)
         rows: dict[str, dict[str, float | None]] = {}
@@ -290,12 +313,18 @@ def _scenario_rows(
             except SimulationError as exc:
                 rows[name] = {}
                 diverged.append(f"{controller}: on the {s.description}: {exc}")
-        return rows, tuple(diverged)
+        Acl = model.A - model.B_u @ K
+        finite = bool(np.all(np.isfinite(Acl)))
+        poles = np.asarray(np.linalg.eigvals(Acl) if finite else [np.nan], dtype=np.complex128)
+        poles.flags.writeable = False
+        return _Rows(rows, tuple(diverged), poles, closed_loop_conditioning(model, K))
 
     w = (weights or CostWeights()).model_dump_json()
     key = digest([model.fingerprint, vehicle, K, w, controller])
-    rows, diverged = _ROWS.get_or_compute(key, compute)
-    return {k: dict(v) for k, v in rows.items()}, diverged
+    kept = _ROWS.get_or_compute(key, compute)
+    return _Rows(
+        {k: dict(v) for k, v in kept.rows.items()}, kept.diverged, kept.poles, kept.conditioning
+    )
 
 
 def check_design(
@@ -317,7 +346,8 @@ def check_design(
     of simulating that scenario again.
     """
     Kr = np.atleast_2d(np.asarray(K, dtype=float))
-    rows, diverged = _scenario_rows(model, vehicle, Kr, weights, controller, known)
+    kept = _scenario_rows(model, vehicle, Kr, weights, controller, known)
+    rows = kept.rows
     verdict = assess(
         model,
         Kr,
@@ -325,9 +355,11 @@ def check_design(
         max_force_n=specs.max_force_n,
         road_metrics=rows["comfort"],
         controller=controller,
+        poles=kept.poles,
+        conditioning=kept.conditioning,
     )
-    if diverged:
-        extra = tuple(FeasibilityIssue("ill_conditioned", m) for m in diverged)
+    if kept.diverged:
+        extra = tuple(FeasibilityIssue("ill_conditioned", m) for m in kept.diverged)
         verdict = Feasibility(verdict.issues + extra)
     return judge_rows(vehicle, specs, rows["step"], rows["comfort"], verdict)
 
