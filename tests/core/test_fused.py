@@ -350,3 +350,30 @@ def test_a_metric_subset_equals_the_full_evaluation(
             for k in keys:
                 if k in every:
                     np.testing.assert_allclose(some[k], every[k], rtol=1e-14, atol=0, err_msg=k)
+
+
+@pytest.mark.parametrize("vehicle", ["quarter-car", "half-car"])
+def test_the_trajectory_path_computes_each_statistic_as_alone(
+    vehicle: str, qcar: StateSpaceModel, hcar: StateSpaceModel
+) -> None:
+    # reference: the trajectory path asked for one metric at a time. Asked for all at once
+    # it computes each signal and statistic once (the Wk crest factor from the kept weighted
+    # peak and RMS, a tyre load's five metrics from one load signal) and the peaks and RMS
+    # values of the simulated rows in one pass each; the values are the same. 1e-12: one
+    # metric alone simulates other rows (without the Wk cascade's states, say), which rounds
+    # the trajectories an ulp apart, and an overshoot (peak - 1) / 1 amplifies that 15-fold;
+    # a statistic of the wrong signal or row would differ in the first digits
+    from core.evaluation import evaluate
+    from core.params import TimeGrid
+
+    model = qcar if vehicle == "quarter-car" else hcar
+    cl = _loops(vehicle, model, n=6)
+    dt = 1e-3 if vehicle == "quarter-car" else 5e-3
+    # 9 s of the bump road: its bumps start at 5 s
+    for road, T in ((StepRoad(amplitude_m=0.1), 3.0), (PAPER_BUMP_ROAD, 9.0)):
+        grid = TimeGrid(duration_s=T, dt_s=dt)
+        every = evaluate(model, cl, road, grid, path="trajectory").values
+        assert len(every) >= 30 and np.all(every["body_accel_wk_vdv_m_s1_75"] > 0)
+        for k in every:
+            alone = evaluate(model, cl, road, grid, metrics=[k], path="trajectory").values[k]
+            np.testing.assert_allclose(alone, every[k], rtol=1e-12, atol=0, err_msg=k)
