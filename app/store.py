@@ -41,6 +41,7 @@ from sqlalchemy import (
     Table,
     Text,
     UniqueConstraint,
+    bindparam,
     case,
     cast,
     create_engine,
@@ -195,6 +196,7 @@ class Store:
         max_kept_jobs: int | None = None,
     ) -> None:
         self.url = url
+        self._prepared: dict[tuple[bool, bool], tuple[Any, Any, Any, Any]] = {}
         self.max_designs = max_designs
         self.max_kept_jobs = max_kept_jobs
         kwargs: dict[str, Any] = {}
@@ -425,23 +427,61 @@ class Store:
             The database refused the write (nothing is written).
         """
         g = int(summary["generation"])
-        now = time.time()
+        fenced, add, drop, keep = self._generation_statements(owner is not None, epoch is not None)
+        lease = {"p_id": job_id, "p_gen": g, "p_now": time.time()}
+        if owner is not None:
+            lease["p_owner"] = owner
+        if epoch is not None:
+            lease["p_epoch"] = epoch
         with self._tx() as c:
-            res = c.execute(
-                update(jobs)
-                .where(self._fenced(job_id, owner, epoch))
-                .values(generations_done=g, heartbeat=self._now(), updated_at=now)
-            )
+            res = c.execute(fenced, lease)
             if res.rowcount != 1:
                 raise LeaseLostError(f"job {job_id}: the lease is held by another replica")
-            c.execute(
-                generations.insert().values(
-                    job_id=job_id, generation=g, summary=_dumps(summary), stored_at=self._now()
-                )
-            )
-            c.execute(checkpoints.delete().where(checkpoints.c.job_id == job_id))
-            c.execute(checkpoints.insert().values(job_id=job_id, generation=g, state=_dumps(state)))
+            c.execute(add, {"p_id": job_id, "p_gen": g, "p_summary": _dumps(summary)})
+            c.execute(drop, {"p_id": job_id})
+            c.execute(keep, {"p_id": job_id, "p_gen": g, "p_state": _dumps(state)})
             self._notify(c, job_id)
+
+    def _generation_statements(self, owned: bool, fenced: bool) -> tuple[Any, Any, Any, Any]:
+        """The four statements of :meth:`save_generation`, built once per lease shape.
+
+        A generation is written every few milliseconds while a job runs; building the
+        statements anew each time (SQLAlchemy's coercions and cache keys) cost about as
+        much as the database's own work.
+        """
+        key = (owned, fenced)
+        hit = self._prepared.get(key)
+        if hit is None:
+            # the database's clock as SQL (a constant of this moment on other dialects)
+            clock = self._now() if self.dialect in ("sqlite", "postgresql") else bindparam("p_now")
+            cond = jobs.c.id == bindparam("p_id")
+            if owned:
+                cond = cond & (jobs.c.lease_owner == bindparam("p_owner"))
+            if fenced:
+                cond = cond & (jobs.c.lease_epoch == bindparam("p_epoch"))
+            hit = (
+                update(jobs)
+                .where(cond)
+                .values(
+                    generations_done=bindparam("p_gen"),
+                    heartbeat=clock,
+                    updated_at=bindparam("p_now"),
+                ),
+                generations.insert().values(
+                    job_id=bindparam("p_id"),
+                    generation=bindparam("p_gen"),
+                    summary=bindparam("p_summary"),
+                    stored_at=clock,
+                ),
+                checkpoints.delete().where(checkpoints.c.job_id == bindparam("p_id")),
+                checkpoints.insert().values(
+                    job_id=bindparam("p_id"),
+                    generation=bindparam("p_gen"),
+                    state=bindparam("p_state"),
+                ),
+            )
+            self._prepared[key] = hit
+        return hit
 
     @staticmethod
     def _job(row: Any) -> dict[str, Any]:
