@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.comfort import MTVV_WINDOW_S, weight_wk, wk_cascade
+from core.crossings import first_crossing, last_exit
 from core.design import ClosedLoop, is_stable
 from core.errors import ScenarioError, SimulationError
 from core.memo import LRU
@@ -171,41 +172,6 @@ class Evaluation:
 
 
 # --------------------------------------------------------------------------- step metrics
-def _first_crossing(t: Array, y: Array, level: Array) -> Array:
-    """First time each row of ``y`` reaches ``level`` (interpolated), inf if never."""
-    above = y >= level[:, None]
-    k = np.argmax(above, axis=1)
-    hit = above[np.arange(y.shape[0]), k]
-    out = np.full(y.shape[0], np.inf)
-    i = np.flatnonzero(hit)
-    ki = k[i]
-    prev = np.maximum(ki - 1, 0)
-    y0, y1 = y[i, prev], y[i, ki]
-    frac = np.where((ki > 0) & (y1 != y0), (level[i] - y0) / np.where(y1 != y0, y1 - y0, 1.0), 1.0)
-    out[i] = np.where(ki > 0, t[prev] + frac * (t[ki] - t[prev]), t[0])
-    return out
-
-
-def _last_exit(t: Array, y: Array, center: Array, band: Array) -> Array:
-    """Last time ``|y - center|`` leaves ``band``, interpolated.
-
-    0 if never outside, inf if still outside at the last sample.
-    """
-    dev = np.abs(y - center[:, None]) - band[:, None]
-    outside = dev > 0
-    T = y.shape[1]
-    last = T - 1 - np.argmax(outside[:, ::-1], axis=1)
-    any_out = outside.any(axis=1)
-    ts = np.zeros(y.shape[0])
-    ok = any_out & (last < T - 1)
-    i = np.flatnonzero(ok)
-    k = last[i]
-    d0, d1 = dev[i, k], dev[i, k + 1]
-    ts[i] = t[k] + d0 / (d0 - d1) * (t[k + 1] - t[k])
-    ts[any_out & (last == T - 1)] = np.inf
-    return ts
-
-
 def _step_metrics(
     t: Array, y: Array, y_final: Array, reference: float, keys: Collection[str]
 ) -> dict[str, Array]:
@@ -228,12 +194,12 @@ def _step_metrics(
         peak_ref = np.max(y if math.copysign(1.0, h) > 0 else -y, axis=1)
         out["body_position_overshoot_pct"] = np.maximum(0.0, (peak_ref - ah) / ah) * 100.0
     if "body_position_settling_time_s" in keys:
-        out["body_position_settling_time_s"] = _last_exit(
+        out["body_position_settling_time_s"] = last_exit(
             t, y, np.full(N, h), np.full(N, SETTLING_BAND * ah)
         )
     if "body_position_settling_time_final_s" in keys:
         band_f = SETTLING_BAND * np.where(af > 0, af, np.max(np.abs(y), axis=1))
-        out["body_position_settling_time_final_s"] = _last_exit(t, y, yf, band_f)
+        out["body_position_settling_time_final_s"] = last_exit(t, y, yf, band_f)
     if set(keys) & {"body_position_overshoot_final_pct", "body_position_peak_time_s"}:
         kpk = np.argmax(signed, axis=1)
         peak_f = signed[np.arange(N), kpk]
@@ -243,7 +209,7 @@ def _step_metrics(
         )
         out["body_position_peak_time_s"] = t[kpk]
     if "body_position_rise_time_s" in keys:
-        out["body_position_rise_time_s"] = _first_crossing(t, signed, 0.9 * af) - _first_crossing(
+        out["body_position_rise_time_s"] = first_crossing(t, signed, 0.9 * af) - first_crossing(
             t, signed, 0.1 * af
         )
     out["body_position_final_m"] = yf
@@ -258,6 +224,12 @@ def _tyre_index(model: StateSpaceModel, output: str) -> int:
 
 def _needed_outputs(model: StateSpaceModel, keys: Collection[str], step: bool) -> list[str]:
     """The model outputs the non-loop metrics ``keys`` need, in model order."""
+    return list(_needed(model.output_names, tuple(keys), step))
+
+
+@lru_cache(maxsize=256)
+def _needed(names: tuple[str, ...], keys: tuple[str, ...], step: bool) -> tuple[str, ...]:
+    """:func:`_needed_outputs` of a model with outputs ``names``, once per set of keys."""
     need: set[str] = set()
     for k in keys:
         m = METRICS[k]
@@ -267,10 +239,10 @@ def _needed_outputs(model: StateSpaceModel, keys: Collection[str], step: bool) -
         if m.signal == "power":
             need.add("working_space_rate")
         if m.signal == "tyre_load_worst":
-            need |= {n for n in model.output_names if n.startswith("tyre_deflection")}
+            need |= {n for n in names if n.startswith("tyre_deflection")}
         if m.signal == "cost":
             need |= set(COST_OUTPUTS)
-    return [n for n in model.output_names if n in need]
+    return tuple(n for n in names if n in need)
 
 
 def reduce_outputs(
@@ -453,7 +425,7 @@ class _Signals:
             elif stat == "mean_positive":
                 v = np.asarray(np.trapezoid(np.maximum(y, 0.0), dx=dt, axis=-1)) / self.duration
             else:  # liftoff_time
-                v = _first_crossing(self.t, y, np.ones(y.shape[0]))
+                v = first_crossing(self.t, y, np.ones(y.shape[0]))
             self._stats[key] = v
         return v
 
@@ -938,7 +910,8 @@ def evaluate(
         pf = np.linalg.eigvals(cl.A[finite]) if given is None else given.reshape(N, n)[finite]
         poles[finite] = np.take_along_axis(pf, np.argsort(-pf.real, axis=1, kind="stable"), axis=1)
     stable = finite & is_stable(poles, axis=1)
-    values = {k: np.full(N, np.nan) for k in keys}
+    table = np.full((len(keys), N), np.nan)  # one allocation; each metric a row of it
+    values = {k: table[i] for i, k in enumerate(keys)}
     if "dominant_pole_re_1_s" in values:
         values["dominant_pole_re_1_s"][finite] = _dominant_real(model, poles[finite])
     ib = model.output_index("body_position")

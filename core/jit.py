@@ -2,7 +2,8 @@
 
 The compiled loops of :mod:`core.fused` (simulate and accumulate),
 :mod:`core.small_lyapunov` and :mod:`core.root_locus_lqr` (the GA's small
-Lyapunov and Riccati solves) and :mod:`core.sampled_run` use these
+Lyapunov and Riccati solves), :mod:`core.crossings` (step and lift-off
+times) and :mod:`core.sampled_run` use these
 decorators. numba caches the machine code next to the source, else in the
 user's cache directory (``NUMBA_CACHE_DIR`` overrides both); with neither
 writable it refuses ``cache=True``, and the loops are then compiled in each
@@ -46,10 +47,11 @@ def jit_inline(f: Callable[..., Any]) -> Any:
 def warm_up() -> float:
     """Compile, or load from numba's disk cache, the loops a GA evaluation runs.
 
-    Those are :func:`core.fused.warm_up`'s, and the small-system Lyapunov and
-    root-locus LQR loops. Returns the seconds taken: about half a second from
-    the cache, some 20 s of CPU when there is none yet (once per
-    installation). The service calls it at start and in each worker.
+    Those are :func:`core.fused.warm_up`'s, the small-system Lyapunov and
+    root-locus LQR loops, and the level crossings of :mod:`core.crossings`.
+    Returns the seconds taken: about half a second from the cache, some 20 s
+    of CPU when there is none yet (once per installation). The service calls
+    it at start and in each worker.
 
     Examples
     --------
@@ -58,7 +60,7 @@ def warm_up() -> float:
     """
     import numpy as np
 
-    from core import fused
+    from core import crossings, fused
     from core.batch_lqr import lqr_batch
     from core.metrics import lyapunov_batch
 
@@ -67,4 +69,8 @@ def warm_up() -> float:
     A = np.array([[0.0, 1.0], [-1.0, -1.0]])
     lqr_batch(A, np.array([[0.0], [1.0]]), np.eye(2)[None], np.ones(1))
     lyapunov_batch(A[None], np.eye(2)[None])
+    t, one = np.arange(3.0), np.ones(2)
+    for y in (np.zeros((2, 3)), np.zeros((2, 2, 3))[:, 0]):  # a block's rows are strided
+        crossings.first_crossing(t, y, one)
+        crossings.last_exit(t, y, one, one)
     return time.perf_counter() - t0

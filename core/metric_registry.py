@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 __all__ = [
@@ -435,6 +436,12 @@ def metric(key: str) -> MetricInfo:
 
 def metrics_for_outputs(outputs: tuple[str, ...] | list[str], *, step: bool) -> tuple[str, ...]:
     """The metric keys a model with these outputs has, on a step road or another road."""
+    return _metrics_for(tuple(outputs), step)
+
+
+@lru_cache(maxsize=64)
+def _metrics_for(outputs: tuple[str, ...], step: bool) -> tuple[str, ...]:
+    """:func:`metrics_for_outputs`, once per set of outputs (every evaluation asks)."""
     have = set(outputs)
     keys = []
     for m in METRICS.values():
