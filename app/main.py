@@ -14,7 +14,6 @@ from typing import Any
 
 from fastapi import Depends, FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
@@ -23,6 +22,7 @@ from starlette.types import Scope
 
 from app import limits
 from app.body_limits import BodyLimitMiddleware
+from app.compression import GZipWhenAccepted
 from app.errors import error_body, error_responses, install_error_handlers
 from app.executors import limit_blas_threads, make_executor
 from app.routes import analysis, controllers, designs, ga, meta, models, pareto, simulate
@@ -164,7 +164,7 @@ def create_app(
 
     # answers of 1 kB or more go out gzip-compressed to a client that accepts it (JSON shrinks
     # about 3x); an answer already encoded (the pre-compressed Plotly.js) passes unchanged
-    app.add_middleware(GZipMiddleware, minimum_size=1024, compresslevel=GZIP_LEVEL)
+    app.add_middleware(GZipWhenAccepted, minimum_size=1024, compresslevel=GZIP_LEVEL)
     app.add_middleware(
         BodyLimitMiddleware,
         max_bytes=settings.max_body_bytes,

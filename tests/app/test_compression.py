@@ -119,3 +119,17 @@ def test_gzip_round_trip_is_standard(client: TestClient) -> None:
     with client.stream("GET", "/vendor/plotly.min.js", headers=GZIP) as r:
         wire = b"".join(r.iter_raw())
     assert gzip.decompress(wire) == _plotly_js().read_bytes()
+
+
+def test_a_client_without_gzip_gets_the_plain_answer_with_vary_once(client: TestClient) -> None:
+    # the answer of a client that does not accept gzip passes by the compressor (app.compression)
+    # and still says that it varies with Accept-Encoding, once, as Starlette's wrapper said it
+    r = client.post("/api/simulate", json={}, headers=IDENTITY)
+    assert r.status_code == 200 and "content-encoding" not in r.headers
+    assert r.headers["vary"].lower().count("accept-encoding") == 1
+    assert r.num_bytes_downloaded == len(r.content) > 100_000
+    r = client.get("/vendor/plotly.min.js", headers=IDENTITY)  # sets Vary itself
+    assert r.headers["vary"].lower().count("accept-encoding") == 1
+    zipped = client.post("/api/simulate", json={}, headers=GZIP)
+    assert zipped.headers["content-encoding"] == "gzip"
+    assert zipped.headers["vary"].lower().count("accept-encoding") == 1
