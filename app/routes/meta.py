@@ -21,8 +21,12 @@ router = APIRouter(tags=["meta"])
 
 
 @router.get("/health", response_model=HealthOut, responses=error_responses(400, 413))
-def health(runner: RunnerDep) -> dict[str, Any]:
-    """Liveness, version, and the job runner's load."""
+async def health(runner: RunnerDep) -> dict[str, Any]:
+    """Liveness, version, and the job runner's load.
+
+    A coroutine: it reads two counters, and a plain function would wait for a thread of
+    the pool (and the interpreter lock) first, which under GA load is most of its time.
+    """
     return {
         "status": "ok",
         "version": __version__,
