@@ -281,8 +281,9 @@ def reduce_outputs(
         weighted from their samples (:func:`core.comfort.weight_wk`).
     block : tuple of ndarray (N, P, T) and P output names, optional
         The same outputs as one array (a simulation's): the peaks and RMS
-        values of its rows are then taken in one pass each, the same values
-        as row by row.
+        values of all its rows are then taken in one pass each, the same
+        values as row by row (worth it for one loop, where most rows are read
+        and a call costs more than its arithmetic).
 
     Returns
     -------
@@ -603,7 +604,9 @@ class _TrajectoryPass:
             final=final,
             weights=self.weights,
             weighted=weighted,
-            block=(Y[:, : len(self.rows)], self.names),
+            # one loop: its rows' peaks and RMS values in one pass each (a row's call overhead
+            # is most of its cost); a batch reduces only the rows its metrics read
+            block=(Y[:, : len(self.rows)], self.names) if idx.size == 1 else None,
         )
         return red, outs, weighted
 
