@@ -1,9 +1,11 @@
-"""gzip for the clients that accept it, and nothing in the way of those that do not.
+"""gzip for the clients that accept it; the others' answers pass straight through.
 
 Starlette's :class:`~starlette.middleware.gzip.GZipMiddleware` wraps every
 answer, also for a client that does not accept gzip (scripts, ``curl``,
-``http.client``), only to add ``Vary: Accept-Encoding`` to it. Here such a
-client's answer passes straight through with that header added: 0.034 ms
+``http.client``), only to add ``Vary: Accept-Encoding`` to those it would
+have compressed. Here such a client's answer passes straight through with
+that header added to every answer (right for a cache, since the answer does
+vary with the header, and harmless on the small ones): 0.034 ms
 less a simulate request (the two apps alternating in one process, 600
 requests each); a client that accepts gzip gets Starlette's compression
 unchanged.

@@ -437,10 +437,18 @@ class Store:
             res = c.execute(fenced, lease)
             if res.rowcount != 1:
                 raise LeaseLostError(f"job {job_id}: the lease is held by another replica")
-            c.execute(add, {"p_id": job_id, "p_gen": g, "p_summary": _dumps(summary)})
+            row = {"p_id": job_id, "p_gen": g, "p_summary": _dumps(summary)}
+            if not self._sql_clock:
+                row["p_now"] = lease["p_now"]  # the stored_at of a database without a SQL clock
+            c.execute(add, row)
             c.execute(drop, {"p_id": job_id})
             c.execute(keep, {"p_id": job_id, "p_gen": g, "p_state": _dumps(state)})
             self._notify(c, job_id)
+
+    @property
+    def _sql_clock(self) -> bool:
+        """The database has a clock :meth:`_now` reads in SQL (SQLite, PostgreSQL)."""
+        return self.dialect in ("sqlite", "postgresql")
 
     def _generation_statements(self, owned: bool, fenced: bool) -> tuple[Any, Any, Any, Any]:
         """The four statements of :meth:`save_generation`, built once per lease shape.
@@ -452,8 +460,8 @@ class Store:
         key = (owned, fenced)
         hit = self._prepared.get(key)
         if hit is None:
-            # the database's clock as SQL (a constant of this moment on other dialects)
-            clock = self._now() if self.dialect in ("sqlite", "postgresql") else bindparam("p_now")
+            # the database's clock as SQL; on other dialects this process's, bound per call
+            clock = self._now() if self._sql_clock else bindparam("p_now")
             cond = jobs.c.id == bindparam("p_id")
             if owned:
                 cond = cond & (jobs.c.lease_owner == bindparam("p_owner"))

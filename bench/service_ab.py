@@ -80,7 +80,8 @@ def _serve(tree: Path, db_dir: str) -> tuple[subprocess.Popen[bytes], int]:
             return proc, port
         except OSError:
             if time.monotonic() > deadline or proc.poll() is not None:
-                os.killpg(proc.pid, signal.SIGTERM)
+                if proc.poll() is None:
+                    os.killpg(proc.pid, signal.SIGTERM)
                 raise SystemExit(f"the server of {tree} did not start") from None
             time.sleep(0.2)
 

@@ -78,7 +78,7 @@ def first_crossing(t: Array, y: Array, level: Array) -> Array:
     >>> float(first_crossing(t, np.array([[0.0, 1.0, 2.0]]), np.array([1.5]))[0])
     1.5
     """
-    out: Array = _first_crossing(t, y, np.ascontiguousarray(level, dtype=np.float64))
+    out: Array = _first_crossing(t, y, _per_row(y, t, level=level)["level"])
     return out
 
 
@@ -104,10 +104,18 @@ def last_exit(t: Array, y: Array, center: Array, band: Array) -> Array:
     >>> float(last_exit(t, y, np.array([1.0]), np.array([0.5]))[0])
     0.5
     """
-    out: Array = _last_exit(
-        t,
-        y,
-        np.ascontiguousarray(center, dtype=np.float64),
-        np.ascontiguousarray(band, dtype=np.float64),
-    )
+    rows = _per_row(y, t, center=center, band=band)
+    out: Array = _last_exit(t, y, rows["center"], rows["band"])
+    return out
+
+
+def _per_row(y: Array, t: Array, **values: Array) -> dict[str, Array]:
+    """``values`` as contiguous float rows, one per row of ``y``; the shapes checked (the
+    compiled loops do not check their indices)."""
+    if y.ndim != 2 or t.shape != (y.shape[1],):
+        raise ValueError(f"y has shape {y.shape} and t {t.shape}; expected (N, T) and (T,)")
+    out = {k: np.ascontiguousarray(v, dtype=np.float64) for k, v in values.items()}
+    for k, v in out.items():
+        if v.shape != (y.shape[0],):
+            raise ValueError(f"{k} has shape {v.shape}; expected ({y.shape[0]},), one per row")
     return out

@@ -303,3 +303,28 @@ def test_postgres_notifies_each_stored_generation(pg_url: str) -> None:
     finally:
         listener.stop()
         store.close()
+
+
+def test_a_database_without_a_sql_clock_stores_generations_with_this_process_s(
+    tmp_path: Path,
+) -> None:
+    # the prepared statements of save_generation bind this process's clock where the
+    # dialect has none that _now() reads in SQL (neither SQLite nor PostgreSQL); posed
+    # here as SQLite that says it is another database
+    class OtherDialect(Store):
+        @property
+        def dialect(self) -> str:
+            return "other"
+
+    store = OtherDialect(f"sqlite:///{tmp_path}/other.db")
+    try:
+        j = _job(store)
+        before = time.time()
+        store.save_generation(j, {"generation": 0, "best": 1.0}, {"s": 0})
+        store.save_generation(j, {"generation": 1, "best": 0.5}, {"s": 1})
+        got = store.generations_since(j, 0)
+        assert [g["generation"] for g in got] == [0, 1]
+        assert store.get_job(j)["generations_done"] == 1
+        assert store.get_job(j)["updated_at"] >= before
+    finally:
+        store.close()

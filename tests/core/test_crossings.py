@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
+import pytest
 
 from core.crossings import first_crossing, last_exit
 
@@ -89,3 +90,14 @@ def test_last_exit_equals_the_numpy_definition() -> None:
         np.testing.assert_array_equal(
             last_exit(t, block[:, 0], center, band), _last_exit_numpy(t, y, center, band)
         )
+
+
+def test_rows_of_another_length_are_refused_by_name() -> None:
+    # the compiled loops do not check their indices: the wrappers check the shapes
+    t, y = _signals(np.random.default_rng(9), 6, 40)
+    with pytest.raises(ValueError, match="level has shape"):
+        first_crossing(t, y, np.ones(5))
+    with pytest.raises(ValueError, match="band has shape"):
+        last_exit(t, y, np.ones(6), np.ones(7))
+    with pytest.raises(ValueError, match="expected"):
+        first_crossing(t[:-1], y, np.ones(6))
