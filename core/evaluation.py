@@ -472,10 +472,7 @@ def _wk_stat(stat: str, aw: Array, dt: float) -> Array:
         # costs 60 ns an element (0.3 ms for 5 s on 1 ms), the squares 0.5 ns
         vdv: Array = np.asarray(np.trapezoid(np.square(np.square(aw)), dx=dt, axis=-1)) ** 0.25
         return vdv
-    if stat == "wk_crest":
-        a_rms = rms(aw, dt)
-        peak = np.max(np.abs(aw), axis=-1)
-        return np.where(a_rms > 0, peak / np.where(a_rms > 0, a_rms, 1.0), np.nan)
+    # (wk_crest is the ratio of the two above: _Signals.wk_stat)
     # wk_mtvv: the largest 1 s running RMS (as core.comfort.running_rms), none below 1 s
     m = round(MTVV_WINDOW_S / dt)
     if m < 1 or m > aw.shape[-1] - 1:
