@@ -9,11 +9,11 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
-from core.vehicles import DEFAULT_VEHICLE, VEHICLES
+from core.models.vehicles import DEFAULT_VEHICLE, VEHICLES
 
 if TYPE_CHECKING:
     from app.settings import Settings
-    from core.ga import GenerationSummary
+    from core.optimisation.ga.algorithm import GAGenerationSummary
 
 __all__ = ["main"]
 
@@ -110,7 +110,7 @@ def _preflight(settings: Settings) -> Callable[[], Executor] | None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from core.reproduce import format_text, reproduce
+    from core.studies.reproduce import format_text, reproduce
 
     rep = reproduce()
     if args.json:
@@ -129,17 +129,17 @@ def _progress(done: int, total: int, best: float, width: int = 30) -> None:
 
 
 def _ga(args: argparse.Namespace) -> int:
-    from core.ga import run
-    from core.ga_config import GAConfig
+    from core.optimisation.ga.algorithm import run_ga
+    from core.optimisation.ga.config import GAConfig
 
     config = GAConfig(vehicle=args.vehicle, seed=args.seed)
     total = config.generations
 
-    def on_generation(s: GenerationSummary) -> None:
+    def on_generation(s: GAGenerationSummary) -> None:
         if not args.quiet:
             _progress(s.generation, total, s.best_fitness)
 
-    res = run(config, on_generation=on_generation)
+    res = run_ga(config, on_generation=on_generation)
     if not args.quiet:
         sys.stderr.write("\n")
     best = res.best
@@ -227,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 # --------------------------------------------------------------------------- pareto
 def _add_pareto(sub: Any) -> None:
-    from core.pareto_config import DEFAULT_GENERATIONS, OBJECTIVES, SCENARIOS
+    from core.optimisation.pareto.config import DEFAULT_GENERATIONS, OBJECTIVES, SCENARIOS
 
     q = sub.add_parser(
         "pareto",
@@ -274,10 +274,10 @@ def _num(x: float | None) -> str:
 def _pareto(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from core import pareto_run
-    from core.metric_registry import METRICS
-    from core.pareto import evaluate_designs, problem_for, reference_gains
-    from core.pareto_config import SCENARIOS, ParetoConfig
+    from core.optimisation.pareto import run as pareto_run
+    from core.optimisation.pareto.config import SCENARIOS, ParetoConfig
+    from core.optimisation.pareto.problem import evaluate_designs, pareto_problem, reference_gains
+    from core.simulation.metric_registry import METRICS
 
     try:
         config = ParetoConfig(
@@ -300,11 +300,11 @@ def _pareto(args: argparse.Namespace) -> int:
         if bar:
             _pareto_progress(s["generation"], total, s["hypervolume"])
 
-    res = pareto_run.run(config, on_generation=on_generation)
+    res = pareto_run.run_pareto(config, on_generation=on_generation)
     if bar:
         sys.stderr.write("\n")
     last = res.last
-    problem = problem_for(config)
+    problem = pareto_problem(config)
     refs = evaluate_designs(problem, reference_gains(problem))
     if args.json:
         out = {

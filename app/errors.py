@@ -18,8 +18,8 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Receive, Scope, Send
 
 from app.store import StoreError
-from core.errors import EngineError
-from core.vehicles import VEHICLES
+from core.base.errors import EngineError
+from core.models.vehicles import VEHICLES
 
 __all__ = [
     "ApiError",

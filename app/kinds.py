@@ -16,13 +16,14 @@ worker functions::
     # app/worker.py
     def nsga2_initial(config_json: str) -> WorkerResult:
         cfg = NSGA2Config.model_validate_json(config_json)
-        state, summary = core.nsga2.initial_state(problem_for(cfg), cfg)
-        return state.to_json(), summary.to_json(), core.nsga2.finished(state, cfg)
+        state, summary = nsga2.start_nsga2(problem_for(cfg), cfg)
+        return state.to_json(), summary.to_json(), nsga2.nsga2_finished(state, cfg)
 
     def nsga2_step(config_json: str, state: dict[str, Any]) -> WorkerResult:
         cfg = NSGA2Config.model_validate_json(config_json)
-        nxt, summary = core.nsga2.step(NSGA2State.from_json(state), problem_for(cfg), cfg)
-        return nxt.to_json(), summary.to_json(), core.nsga2.finished(nxt, cfg)
+        state = NSGA2State.from_json(state)
+        nxt, summary = nsga2.step_nsga2(state, problem_for(cfg), cfg)
+        return nxt.to_json(), summary.to_json(), nsga2.nsga2_finished(nxt, cfg)
 
     # app/kinds.py
     register(JobKind("nsga2", NSGA2Config, worker.nsga2_initial, worker.nsga2_step,
@@ -41,7 +42,7 @@ from pydantic import BaseModel
 
 from app import worker
 from app.worker import WorkerResult
-from core.ga_config import GAConfig
+from core.optimisation.ga.config import GAConfig
 
 if TYPE_CHECKING:
     from app.settings import Settings
@@ -144,7 +145,7 @@ def _check_ga(settings: Settings, config: Any) -> None:
 register(JobKind(DEFAULT_KIND, GAConfig, worker.ga_initial, worker.ga_step, check=_check_ga))
 
 
-#: The multi-objective design (NSGA-II over LQR weights, :mod:`core.pareto_run`).
+#: The multi-objective design (NSGA-II over LQR weights, :mod:`core.optimisation.pareto.run`).
 NSGA2_KIND = "nsga2"
 
 
@@ -155,7 +156,7 @@ def _check_nsga2(settings: Settings, config: Any) -> None:
 
 
 def _register_nsga2() -> JobKind:
-    from core.pareto_config import ParetoConfig
+    from core.optimisation.pareto.config import ParetoConfig
 
     kind = JobKind(
         NSGA2_KIND, ParetoConfig, worker.nsga2_initial, worker.nsga2_step, check=_check_nsga2

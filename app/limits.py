@@ -1,6 +1,6 @@
 """The service's limits, checked in the route layer before the engine runs.
 
-The engine validates its own ceilings (``core.params``, ``core.ga_config``);
+The engine validates its own ceilings (``core.models.params``, ``core.optimisation.ga.config``);
 the settings may lower them (:class:`app.settings.Settings`). Each refusal is
 a 422 in the one error shape whose message names the field, the value, the
 limit and the setting that holds it.
@@ -12,8 +12,8 @@ from typing import Any
 
 from app.errors import ApiError
 from app.settings import Settings
-from core.ga_config import GAConfig
-from core.params import grid_points
+from core.models.params import grid_points
+from core.optimisation.ga.config import GAConfig
 
 __all__ = [
     "check_ga_config",
@@ -195,7 +195,7 @@ def check_pareto_scenario(
     ApiError
         422 naming the field and the setting.
     """
-    from core.vehicles import vehicle
+    from core.models.vehicles import vehicle
 
     v = vehicle(cfg.vehicle)
     model = v.model(cfg.params)

@@ -31,7 +31,8 @@ from app.security import OPEN_API_PATHS, SecurityMiddleware, TrustedHostMiddlewa
 from app.settings import Settings
 from app.store import Store, StoreLimitError
 from app.strict_body import strict_json_body
-from core import __version__, jit
+from core import __version__
+from core.warmup import warm_up
 
 __all__ = ["STATIC_DIR", "create_app"]
 
@@ -115,7 +116,7 @@ def create_app(
             raise
         # the kernel's compiled loops (numba's disk cache, ~0.2 s; a first
         # install compiles them) load in the background, not in the first request
-        warm = threading.Thread(target=jit.warm_up, name="warm-kernel", daemon=True)
+        warm = threading.Thread(target=warm_up, name="warm-kernel", daemon=True)
         warm.start()
         # likewise Plotly.js's hash and gzip (~0.5 s once per process)
         threading.Thread(target=bundle.prepare, name="gzip-plotly", daemon=True).start()

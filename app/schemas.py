@@ -1,7 +1,7 @@
 """Request and response models of the API, grouped by area.
 
 Requests reuse the engine's own specifications (:mod:`core.engine`,
-:mod:`core.controllers`); the service adds only references to what it
+:mod:`core.design.controllers`); the service adds only references to what it
 stores (a saved design, a GA job), which it resolves before the engine runs.
 Every route declares its answer with a model here, so the OpenAPI document
 says what comes back.
@@ -16,8 +16,7 @@ import orjson
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from app.job_status import JobStatus
-from core.actuator import MAX_FORCE_LIMIT
-from core.controllers import (
+from core.design.controllers import (
     DiscreteSettings,
     DiscreteSpec,
     FSFBSpec,
@@ -30,15 +29,17 @@ from core.controllers import (
     PlacementTarget,
     StaticOutputSpec,
 )
-from core.decimate import MIN_POINTS
-from core.engine import ScenarioSpec, SimulationSpec
-from core.frequency import DEFAULT_OUTPUTS
-from core.iso8608 import ISO8608Road
-from core.output_feedback import DEFAULT_NOISE_SEED
-from core.params import DesignSpecs
-from core.robustness import Uncertainty
-from core.sensitivity import SensitivitySettings
-from core.vehicles import DEFAULT_VEHICLE, VehicleName
+from core.engine import SimulationSpec
+from core.models.iso8608 import ISO8608Road
+from core.models.params import DesignSpecs
+from core.models.vehicles import DEFAULT_VEHICLE, VehicleName
+from core.output_feedback.designs import DEFAULT_NOISE_SEED
+from core.simulation.decimate import MIN_POINTS
+from core.simulation.scenario import ScenarioSpec
+from core.studies.actuator import MAX_FORCE_LIMIT
+from core.studies.frequency import DEFAULT_OUTPUTS
+from core.studies.robustness import Uncertainty
+from core.studies.sensitivity import SensitivitySettings
 
 __all__ = [
     "ApiControllerSpec",
@@ -412,7 +413,7 @@ class ModelOut(BaseModel):
 
 
 class FeasibilityIssueOut(BaseModel):
-    """One reason a design is not feasible (:mod:`core.feasibility`)."""
+    """One reason a design is not feasible (:mod:`core.design.feasibility`)."""
 
     code: str = Field(description="unstable | ill_conditioned | force_limit | tyre_lift_off")
     message: str
@@ -435,7 +436,7 @@ class SpecViolationOut(BaseModel):
 
 
 class SpecCheckOut(BaseModel):
-    """The design against its specs, each on its named scenario (:mod:`core.spec_check`)."""
+    """The design against its specs, each on its named scenario (:mod:`core.design.spec_check`)."""
 
     achieved: dict[str, Num]
     meets_specs: bool
@@ -690,7 +691,7 @@ class RoadOut(BaseModel):
 
 
 # ------------------------------------------------------------------ multi-objective design
-from core.pareto_config import ParetoConfig  # noqa: E402 (this section's own import)
+from core.optimisation.pareto.config import ParetoConfig  # noqa: E402 (this section's own import)
 
 
 def _passive_only() -> dict[str, Any]:

@@ -19,7 +19,7 @@ from app.errors import ApiError
 from app.kinds import DEFAULT_KIND
 from app.schemas import ApiAnyControllerSpec, ApiControllerSpec, DesignRef, JobRef
 from app.store import Store
-from core.controllers import OUTPUT_FEEDBACK_KINDS, GainSpec, parse_controller_spec
+from core.design.controllers import OUTPUT_FEEDBACK_KINDS, GainSpec, parse_controller_spec
 
 __all__ = ["dumps", "numerics", "require_finite", "resolve_controller_spec"]
 
@@ -100,7 +100,7 @@ def resolve_controller_spec(
     """The engine spec of an API controller spec, and its provenance.
 
     A stored state-feedback design or a GA job becomes a
-    :class:`core.controllers.GainSpec` with its gain. A stored output-feedback
+    :class:`core.design.controllers.GainSpec` with its gain. A stored output-feedback
     design (LQG, static output, discrete) becomes its own spec, designed
     again on the request's model (the same controller on the same
     parameters); provenance ``resolved_as`` says which. Every other spec is

@@ -1,7 +1,7 @@
 """Service settings: one type, from arguments or ``STUDIO_*`` environment variables.
 
 Every limit of the service is a setting with a safe default. The engine's
-own limits (``core.params``, ``core.ga_config``) are the ceilings: a setting
+own limits (``core.models.params``, ``core.optimisation.ga.config``) are the ceilings: a setting
 may lower them, never raise them.
 """
 
@@ -14,8 +14,8 @@ from typing import Any, Literal
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from core.ga_config import MAX_GENERATIONS, MAX_POPULATION
-from core.params import MAX_HORIZON, MAX_POINTS
+from core.models.params import MAX_HORIZON, MAX_POINTS
+from core.optimisation.ga.config import MAX_GENERATIONS, MAX_POPULATION
 
 __all__ = ["LOOPBACK_HOSTS", "MIN_TOKEN_LENGTH", "Settings", "is_loopback"]
 
@@ -25,7 +25,7 @@ LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
 #: An access token shorter than this is refused (it could be guessed).
 MIN_TOKEN_LENGTH = 16
 
-#: The engine's bound on a gene (``core.ga_config.Gene``).
+#: The engine's bound on a gene (``core.optimisation.ga.config.Gene``).
 ENGINE_MAX_GENE = 1e6
 
 

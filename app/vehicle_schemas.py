@@ -7,7 +7,7 @@ their limits, whose gains and weights have 4 entries and whose outputs are
 the quarter-car's; and the half-car's, with 14. A client generated from the
 schema cannot then send a parameter, a gain length or an output name that
 the vehicle does not have. The models are built from the vehicle registry
-(:data:`core.vehicles.VEHICLES`) and the base request types of
+(:data:`core.models.vehicles.VEHICLES`) and the base request types of
 :mod:`app.schemas`.
 """
 
@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, RootModel, Tag
 from pydantic.fields import FieldInfo
 
 from app import schemas as base
-from core.controllers import (
+from core.design.controllers import (
     DiagWeight,
     DiscreteSpec,
     FSFBSpec,
@@ -33,10 +33,10 @@ from core.controllers import (
     StaticOutputSpec,
     Weight,
 )
-from core.frequency import DEFAULT_OUTPUTS
-from core.sensitivity import SensitivitySettings
-from core.sensors import sensor_catalog
-from core.vehicles import DEFAULT_VEHICLE, VEHICLES, Vehicle
+from core.models.sensors import sensor_catalog
+from core.models.vehicles import DEFAULT_VEHICLE, VEHICLES, Vehicle
+from core.studies.frequency import DEFAULT_OUTPUTS
+from core.studies.sensitivity import SensitivitySettings
 
 __all__ = [
     "BODIES",

@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.chunking import concat_rows
-from core.ga import GAState, finished, initial_state, step
-from core.ga_config import GAConfig
-from core.ga_eval import Evaluation, evaluate_genes, problem_for
+from core.optimisation.chunking import concat_rows
+from core.optimisation.ga.algorithm import GAState, ga_finished, start_ga, step_ga
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import GAFitness, evaluate_genes, ga_problem
 
 __all__ = [
     "FanOut",
@@ -59,16 +59,17 @@ def _fanned(fan_out: FanOut | None, fn: Callable[[str, Rows], Any], config_json:
     return lambda rows: concat_rows(fan_out(fn, config_json, rows))
 
 
-def ga_evaluate(config_json: str, genes: Rows) -> Evaluation:
+def ga_evaluate(config_json: str, genes: Rows) -> GAFitness:
     """A chunk of a GA generation: the fitness of chromosomes ``genes`` (n, 5)."""
     cfg = GAConfig.model_validate_json(config_json)
-    return evaluate_genes(problem_for(cfg), genes)
+    return evaluate_genes(ga_problem(cfg), genes)
 
 
 def nsga2_evaluate(config_json: str, X: Rows) -> Any:
-    """A chunk of a multi-objective generation: :class:`core.pareto.Batch` of weightings ``X``."""
-    from core.pareto import problem_for as pareto_problem
-    from core.pareto_config import ParetoConfig
+    """A chunk of a multi-objective generation: :class:`core.optimisation.pareto.problem.Batch` of
+    weightings ``X``."""
+    from core.optimisation.pareto.config import ParetoConfig
+    from core.optimisation.pareto.problem import pareto_problem as pareto_problem
 
     cfg = ParetoConfig.model_validate_json(config_json)
     return pareto_problem(cfg).evaluate_batch(X)
@@ -76,10 +77,10 @@ def nsga2_evaluate(config_json: str, X: Rows) -> Any:
 
 def warm_up() -> int:
     """Import the engine, build the default problem, load the compiled loops; returns the pid."""
-    from core import jit
+    from core.warmup import warm_up as warm_up_kernels
 
-    problem_for(GAConfig())
-    jit.warm_up()
+    ga_problem(GAConfig())
+    warm_up_kernels()
     return os.getpid()
 
 
@@ -96,37 +97,40 @@ def ga_initial(config_json: str, fan_out: FanOut | None = None) -> WorkerResult:
     is the same to the bit.
     """
     cfg = GAConfig.model_validate_json(config_json)
-    state, summary = initial_state(cfg, evaluate=_fanned(fan_out, ga_evaluate, config_json))
-    return state.to_json(), summary.to_json(), finished(state, cfg)
+    state, summary = start_ga(cfg, evaluate=_fanned(fan_out, ga_evaluate, config_json))
+    return state.to_json(), summary.to_json(), ga_finished(state, cfg)
 
 
 def ga_step(config_json: str, state: dict[str, Any], fan_out: FanOut | None = None) -> WorkerResult:
     """One generation from a saved state: (next state, summary, stop reason or None)."""
     cfg = GAConfig.model_validate_json(config_json)
     evaluate = _fanned(fan_out, ga_evaluate, config_json)
-    nxt, summary = step(GAState.from_json(state), cfg, evaluate=evaluate)
-    return nxt.to_json(), summary.to_json(), finished(nxt, cfg)
+    nxt, summary = step_ga(GAState.from_json(state), cfg, evaluate=evaluate)
+    return nxt.to_json(), summary.to_json(), ga_finished(nxt, cfg)
 
 
 def nsga2_initial(config_json: str, fan_out: FanOut | None = None) -> WorkerResult:
-    """Generation 0 of a multi-objective run (:mod:`core.pareto_run`): (state, summary, stop)."""
-    from core import pareto_run
-    from core.pareto_config import ParetoConfig
+    """Generation 0 of a multi-objective run (:mod:`core.optimisation.pareto.run`): (state,
+    summary, stop)."""
+    from core.optimisation.pareto import run as pareto_run
+    from core.optimisation.pareto.config import ParetoConfig
 
     cfg = ParetoConfig.model_validate_json(config_json)
     evaluate = _fanned(fan_out, nsga2_evaluate, config_json)
-    state, summary = pareto_run.initial_state(cfg, evaluate=evaluate)
-    return state.to_json(), summary, pareto_run.finished(state, cfg)
+    state, summary = pareto_run.start_pareto(cfg, evaluate=evaluate)
+    return state.to_json(), summary, pareto_run.pareto_finished(state, cfg)
 
 
 def nsga2_step(
     config_json: str, state: dict[str, Any], fan_out: FanOut | None = None
 ) -> WorkerResult:
     """One multi-objective generation from a saved state: (next state, summary, stop)."""
-    from core import pareto_run
-    from core.pareto_config import ParetoConfig
+    from core.optimisation.pareto import run as pareto_run
+    from core.optimisation.pareto.config import ParetoConfig
 
     cfg = ParetoConfig.model_validate_json(config_json)
     evaluate = _fanned(fan_out, nsga2_evaluate, config_json)
-    nxt, summary = pareto_run.step(pareto_run.ParetoState.from_json(state), cfg, evaluate=evaluate)
-    return nxt.to_json(), summary, pareto_run.finished(nxt, cfg)
+    nxt, summary = pareto_run.step_pareto(
+        pareto_run.ParetoState.from_json(state), cfg, evaluate=evaluate
+    )
+    return nxt.to_json(), summary, pareto_run.pareto_finished(nxt, cfg)

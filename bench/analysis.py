@@ -6,13 +6,13 @@ Run from the repository root::
 
 For the quarter-car (the paper's FSFB poles) and the half-car (an LQR on
 the front corner, Bryson-scaled), each on its default 1 m step
-(:func:`core.sensitivity.default_scenario`):
+(:func:`core.studies.sensitivity.sensitivity_scenario`):
 
 1. the default one-at-a-time sensitivity study (-20, -10, +10, +20 % on
    every mass, stiffness, damping and gain entry), ``--repeats`` times: median;
 2. a 1000-sample Monte Carlo study (default spreads), median;
 3. the baseline measured in the same run: the same cases one at a time,
-   each model rebuilt with :func:`core.model.quarter_car` / ``half_car``,
+   each model rebuilt with :func:`core.models.model.quarter_car` / ``half_car``,
    simulated with ``control.forced_response`` and scored with the same
    metrics (Lyapunov cost by ``scipy.linalg.solve_continuous_lyapunov``),
    on a small sample, extrapolated to the study's size.
@@ -42,15 +42,15 @@ import control
 import numpy as np
 from scipy import linalg
 
-from core.design import design_lqr, design_place
-from core.evaluation import COST_OUTPUTS, _step_metrics, cost_weight_vector
-from core.metrics import rms
-from core.params import CostWeights, StepRoad
-from core.presets import PAPER_FSFB_POLES, PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.roads import road_profile
-from core.robustness import Uncertainty, monte_carlo
-from core.sensitivity import default_scenario, sensitivity_study
-from core.vehicles import Params, build_model, half_car, quarter_car
+from core.design.methods import design_lqr, design_place
+from core.models.params import CostWeights, StepRoad
+from core.models.presets import PAPER_FSFB_POLES, PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.roads import road_profile
+from core.models.vehicles import Params, build_model, half_car, quarter_car
+from core.numerics.statistics import rms
+from core.simulation.evaluation import COST_OUTPUTS, _step_metrics, cost_weight_vector
+from core.studies.robustness import Uncertainty, monte_carlo
+from core.studies.sensitivity import sensitivity_scenario, sensitivity_study
 
 Array = np.ndarray
 COMPARED = (
@@ -73,7 +73,7 @@ def _median(fn: Callable[[], object], repeats: int) -> tuple[float, list[float]]
 
 def _naive_case(params: Params, update: dict[str, float], K: Array) -> dict[str, float]:
     """One case the slow way: rebuild, python-control simulation, metrics."""
-    road, grid = default_scenario(params)
+    road, grid = sensitivity_scenario(params)
     assert isinstance(road, StepRoad)
     m = build_model(params.model_copy(update=update))
     Ka = np.atleast_2d(K)

@@ -29,12 +29,12 @@ from typing import Any
 import control
 import numpy as np
 
-from core.fsfb_search import place_for_specs
-from core.params import DesignSpecs
-from core.presets import PAPER_SPECS
-from core.roads import road_profile
-from core.spec_check import spec_scenarios
-from core.vehicles import VEHICLES
+from core.design.fsfb_search import place_for_specs
+from core.design.spec_check import spec_scenarios
+from core.models.params import DesignSpecs
+from core.models.presets import PAPER_SPECS
+from core.models.roads import road_profile
+from core.models.vehicles import VEHICLES
 
 TARGETS = {"quarter-car": 1.0, "half-car": 5.0}
 

@@ -5,12 +5,13 @@ Run from the repository root::
     python -m bench.ga --json
 
 1. The paper's GA (population 100, 30 generations, quarter-car, 1 m step, 5 s
-   on a 1 ms grid: 2 500 evaluations) with :func:`core.ga.run`, ``--repeats``
-   times: the median. The same GA on the kernel's trajectory path (stored
-   trajectories, :func:`core.evaluation.evaluate` with ``path="trajectory"``),
+   on a 1 ms grid: 2 500 evaluations) with
+   :func:`core.optimisation.ga.algorithm.run_ga`, ``--repeats`` times: the median. The
+   same GA on the kernel's trajectory path (stored
+   trajectories, :func:`core.simulation.evaluation.evaluate` with ``path="trajectory"``),
    interleaved run for run. The per-candidate python-control loop
    (``control.lqr`` + ``control.forced_response`` + the same metrics,
-   :func:`core.ga_eval.evaluate_reference`) on a sample of the initial
+   :func:`core.optimisation.ga.fitness.ga_fitness_reference`) on a sample of the initial
    population, timed per candidate and scaled to the run's evaluations.
 2. The half-car GA (100 x 30, the paper's 60 s bump road on the 5 ms grid
    it uses), and the accuracy of that grid: the final population's fitness
@@ -48,10 +49,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.evaluation import EvalPath
-from core.ga import run
-from core.ga_config import GAConfig, GAScenario
-from core.ga_eval import Evaluation, evaluate_genes, evaluate_reference, problem_for
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import (
+    GAFitness,
+    evaluate_genes,
+    ga_fitness_reference,
+    ga_problem,
+)
+from core.simulation.evaluation import EvalPath
+from core.simulation.scenario import GAScenario
 
 Array = npt.NDArray[np.float64]
 
@@ -63,7 +70,7 @@ TARGETS = {
 }
 
 
-def _max_rel(a: Evaluation, b: Evaluation) -> dict[str, float]:
+def _max_rel(a: GAFitness, b: GAFitness) -> dict[str, float]:
     """Largest relative difference of each fitness term of ``a`` from ``b``.
 
     Relative to the value, but a value near zero (an overshoot of 1e-12 %) is
@@ -90,7 +97,7 @@ def _max_rel(a: Evaluation, b: Evaluation) -> dict[str, float]:
 
 def _ga(cfg: GAConfig, path: EvalPath) -> tuple[float, Array, float]:
     """One GA run on ``path``: seconds, the final population, the best fitness."""
-    res = run(cfg, path=path)
+    res = run_ga(cfg, path=path)
     return res.seconds, res.state.population, float(res.state.best_so_far)
 
 
@@ -107,8 +114,8 @@ def _ga_section(cfg: GAConfig, repeats: int, sample: int) -> dict[str, Any]:
         fused.append(s)
         s, _, best_t = _ga(cfg, "trajectory")
         traj.append(s)
-    evaluations = run(cfg).state.evaluations
-    p = problem_for(cfg)
+    evaluations = run_ga(cfg).state.evaluations
+    p = ga_problem(cfg)
     agree = _max_rel(evaluate_genes(p, final), evaluate_genes(p, final, path="trajectory"))
     out: dict[str, Any] = {
         "evaluations": evaluations,
@@ -124,7 +131,7 @@ def _ga_section(cfg: GAConfig, repeats: int, sample: int) -> dict[str, Any]:
     if sample:
         genes = np.random.default_rng(cfg.seed).uniform(p.lo, p.hi, (sample, p.lo.size))
         t0 = time.perf_counter()
-        ref = evaluate_reference(p, genes)
+        ref = ga_fitness_reference(p, genes)
         per = (time.perf_counter() - t0) / sample
         out["naive_seconds_per_candidate"] = per
         out["naive_seconds_for_same_evaluations"] = per * evaluations
@@ -139,8 +146,8 @@ def _half_car_accuracy(cfg: GAConfig, genes: Array) -> dict[str, Any]:
     fine = cfg.model_copy(
         update={"scenario": GAScenario(kind=sc.kind, duration_s=sc.duration_s, dt_s=1e-3)}
     )
-    coarse_ev = evaluate_genes(problem_for(cfg), genes)
-    fine_ev = evaluate_genes(problem_for(fine), genes)
+    coarse_ev = evaluate_genes(ga_problem(cfg), genes)
+    fine_ev = evaluate_genes(ga_problem(fine), genes)
     rank_c = np.argsort(coarse_ev.fitness)
     rank_f = np.argsort(fine_ev.fitness)
     return {
@@ -158,7 +165,7 @@ def scaling_case(N: int, horizon_s: float, path: EvalPath) -> dict[str, Any]:
     Run in a fresh process (``--case``), so the peak RSS is this case's.
     """
     cfg = GAConfig(scenario=GAScenario(kind="step", duration_s=horizon_s, dt_s=1e-3))
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.random.default_rng(N).uniform(p.lo, p.hi, (N, p.lo.size))
     evaluate_genes(p, genes[:2], path=path)  # compiled loops, caches
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -193,7 +200,7 @@ def _subprocess_case(N: int, horizon_s: float, path: EvalPath) -> dict[str, Any]
 def first_call() -> dict[str, float]:
     """The first and second evaluation of a paper-size generation in this process."""
     t0 = time.perf_counter()
-    p = problem_for(GAConfig())
+    p = ga_problem(GAConfig())
     genes = np.random.default_rng(0).uniform(p.lo, p.hi, (100, p.lo.size))
     t1 = time.perf_counter()
     evaluate_genes(p, genes)

@@ -15,23 +15,24 @@ from typing import Literal
 
 import numpy as np
 
-from core.design import closed_loop, design_lqr
-from core.discrete import design_discrete, simulate_sampled
-from core.evaluation import dc_gain
-from core.loop_metrics import scenario_metrics
-from core.lqg import design_lqg, static_output_feedback
-from core.margins import (
+from core.design.methods import design_lqr
+from core.models.loop import closed_loop
+from core.models.params import StepRoad, TimeGrid
+from core.models.presets import PAPER_QUARTER_CAR
+from core.models.roads import road_profile
+from core.models.vehicles import quarter_car
+from core.numerics.foh import foh_trajectories
+from core.output_feedback.discrete import design_discrete, sampled_data_response
+from core.output_feedback.loop_metrics import scenario_metrics
+from core.output_feedback.lqg import design_lqg, static_output_feedback
+from core.output_feedback.margins import (
     continuous_loop,
     discrete_loop_transfer,
     loop_margins,
     state_feedback_loop,
 )
-from core.noisy_response import simulate_output_feedback
-from core.params import StepRoad, TimeGrid
-from core.presets import PAPER_QUARTER_CAR
-from core.roads import road_profile
-from core.simulate import simulate_batch
-from core.vehicles import quarter_car
+from core.output_feedback.noisy_response import noisy_output_feedback_response
+from core.simulation.evaluation import dc_gain
 
 STEP = StepRoad(amplitude_m=0.1)
 GRID = TimeGrid(duration_s=6.0, dt_s=1e-3)
@@ -62,7 +63,7 @@ def main() -> None:
         cl = closed_loop(m, lqr.K)
         t = np.arange(GRID.n_points, dtype=np.float64) * GRID.dt_s
         w = road_profile(STEP, t, m.axle_positions_m)
-        Y = simulate_batch(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, GRID.dt_s)[0]
+        Y = foh_trajectories(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, GRID.dt_s)[0]
         ib = m.output_index("body_position")
         res: dict[str, Mapping[str, object]] = {
             "lqr": scenario_metrics(
@@ -72,7 +73,7 @@ def main() -> None:
                 body_final_m=float(dc_gain(cl)[ib] @ w[0]),
             )
         }
-        res["lqg"] = simulate_output_feedback(m, lqg, STEP, GRID, seed=None).metrics
+        res["lqg"] = noisy_output_feedback_response(m, lqg, STEP, GRID, seed=None).metrics
         loops = {
             "lqr": state_feedback_loop(m, lqr.K),
             "lqg": continuous_loop(m, lqg),
@@ -92,7 +93,7 @@ def main() -> None:
             )
             loops[key] = discrete_loop_transfer(m, dc)
             res[key] = (
-                simulate_sampled(m, dc, STEP, GRID, seed=None).metrics
+                sampled_data_response(m, dc, STEP, GRID, seed=None).metrics
                 if dc.stable
                 else {"stable": False}
             )

@@ -8,13 +8,13 @@ For each vehicle, population 100 and 50 generations (5 100 evaluations) on
 the default scenario (ISO 8608 class C, 20 m/s, 300 m, 5 ms grid; comfort
 against travel, stability and force constraints):
 
-1. the whole run (:func:`core.pareto_run.run`: NSGA-II steps, the batched
+1. the whole run (:func:`core.optimisation.pareto.run.run_pareto`: NSGA-II steps, the batched
    Riccati solves and fused kernel passes, the per-generation summaries with
    their feasibility verdicts), ``--repeats`` times after one warm-up: the
    median;
 2. the same evaluations one candidate at a time with python-control
    (``control.lqr`` + ``control.forced_response`` through the kernel's
-   trajectory path, :func:`core.pareto.evaluate_reference`) on ``--sample``
+   trajectory path, :func:`core.optimisation.pareto.problem.pareto_reference`) on ``--sample``
    candidates of the initial population, timed per candidate and scaled to
    the run's evaluations; the ratio is the speedup. The two are also
    compared on those candidates (largest relative difference of any metric).
@@ -39,9 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from core.pareto import evaluate_reference, problem_for
-from core.pareto_config import ParetoConfig
-from core.pareto_run import run
+from core.optimisation.pareto.config import ParetoConfig
+from core.optimisation.pareto.problem import pareto_problem, pareto_reference
+from core.optimisation.pareto.run import run_pareto
 
 #: The issue-12 targets: seconds for 100 x 50 on the default road.
 TARGETS = {"quarter_car.run_seconds": 3.0, "half_car.run_seconds": 20.0}
@@ -60,12 +60,14 @@ def _max_rel(a: np.ndarray, b: np.ndarray) -> float:
 
 def section(cfg: ParetoConfig, repeats: int, sample: int) -> dict[str, Any]:
     """The run's median time, and the per-candidate python-control loop for the same work."""
-    run(cfg.model_copy(update={"population": 10, "generations": 1}))  # compiled loops, caches
+    run_pareto(
+        cfg.model_copy(update={"population": 10, "generations": 1})
+    )  # compiled loops, caches
     seconds = []
     res = None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = run(cfg)
+        res = run_pareto(cfg)
         seconds.append(time.perf_counter() - t0)
     assert res is not None
     evaluations = int(res.last["evaluations"])
@@ -74,7 +76,7 @@ def section(cfg: ParetoConfig, repeats: int, sample: int) -> dict[str, Any]:
         "population": cfg.population,
         "generations": cfg.generations,
         "objectives": list(cfg.objectives),
-        "grid": problem_for(cfg).grid.model_dump(),
+        "grid": pareto_problem(cfg).grid.model_dump(),
         "evaluations": evaluations,
         "run_seconds": statistics.median(seconds),
         "run_seconds_all": seconds,
@@ -82,10 +84,10 @@ def section(cfg: ParetoConfig, repeats: int, sample: int) -> dict[str, Any]:
         "hypervolume": res.last["hypervolume"],
     }
     if sample:
-        p = problem_for(cfg)
+        p = pareto_problem(cfg)
         X = np.array(res.state.nsga2.X[:sample])
         t0 = time.perf_counter()
-        slow = evaluate_reference(p, X)
+        slow = pareto_reference(p, X)
         per = (time.perf_counter() - t0) / X.shape[0]
         fast = p.evaluate_batch(X)
         out["naive_seconds_per_candidate"] = per

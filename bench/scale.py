@@ -42,7 +42,7 @@ from app.executors import make_executor
 from app.pgtemp import TempPostgres
 from app.runner import JobRunner
 from app.store import Store
-from core.ga_config import GAConfig
+from core.optimisation.ga.config import GAConfig
 
 __all__ = ["main"]
 

@@ -10,7 +10,7 @@ database, then measures (medians and 99th percentiles over ``--requests``):
 - ``POST /api/simulate`` (quarter-car, unit road step, 5 s on 1 ms, every
   output) with no job running, and with 4 GA jobs running: the same design
   asked for again, as the dashboard does when a spec or a tab changes (the
-  spec check's rows of a design are kept, :mod:`core.spec_check`);
+  spec check's rows of a design are kept, :mod:`core.design.spec_check`);
 - ``simulate_new_design_idle``: the same request for designs never asked for
   before (each its own sprung mass), so that nothing kept is reused;
 - ``GET /api/health`` under the same load (and idle, the baseline);

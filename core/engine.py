@@ -5,7 +5,7 @@ A client (the service, the CLI, a benchmark) describes what it wants as data
 scenario, evaluation weights) and gets back one :class:`SimulationResult`.
 Everything between (parameters, model, controller design, simulation,
 metrics, warnings) happens here, so no client repeats it. Errors are
-:class:`core.errors.EngineError` located at the field of the spec they
+:class:`core.base.errors.EngineError` located at the field of the spec they
 concern (``params.sprung_mass``, ``controller.K``, ``scenario.dt_s``).
 """
 
@@ -13,23 +13,22 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Annotated, Any, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from core import output_feedback as ofb
-from core.controllers import (
+from core.base.errors import EngineError, ScenarioError
+from core.design.controllers import (
     AnyControllerSpec,
     OutputFeedbackSpec,
     PassiveSpec,
     design_controller,
 )
-from core.design import StateFeedback
-from core.errors import EngineError, ScenarioError
-from core.fsfb_search import SpecPlacement
-from core.iso8608 import ISO8608Road, ISO8608RoadTagged, road_duration_s
-from core.model import (
+from core.design.fsfb_search import SpecPlacement
+from core.design.spec_check import check_design, judge_rows, spec_scenarios
+from core.models.loop import StateFeedback
+from core.models.model import (
     RankReport,
     StateSpaceModel,
     controllability,
@@ -37,24 +36,19 @@ from core.model import (
     observability,
     transfer_function,
 )
-from core.params import (
-    BumpRoadTagged,
+from core.models.params import (
     CostWeights,
     DesignSpecs,
-    HalfCosineBumpTagged,
-    StepRoad,
-    StepRoadTagged,
     TimeGrid,
 )
-from core.presets import PAPER_SPECS
-from core.response import Response, simulate
-from core.roads import Road
-from core.spec_check import check_design, judge_rows, spec_scenarios
-from core.vehicles import DEFAULT_VEHICLE, Params, Vehicle, VehicleName, vehicle
+from core.models.presets import PAPER_SPECS
+from core.models.roads import Road
+from core.models.vehicles import DEFAULT_VEHICLE, Params, Vehicle, VehicleName, vehicle
+from core.output_feedback import designs as ofb
+from core.simulation.response import Response, simulate
+from core.simulation.scenario import ScenarioSpec
 
 __all__ = [
-    "RoadSpec",
-    "ScenarioSpec",
     "SimulationResult",
     "SimulationSpec",
     "controller_report",
@@ -67,73 +61,9 @@ __all__ = [
 
 T = TypeVar("T")
 
-RoadSpec = Annotated[
-    StepRoadTagged | BumpRoadTagged | HalfCosineBumpTagged | ISO8608RoadTagged,
-    Field(discriminator="kind"),
-]
-
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-def _step_road() -> StepRoadTagged:
-    return StepRoadTagged(kind="step")
-
-
-class ScenarioSpec(_Strict):
-    """A road, a time grid and a sensor-noise seed; an unset grid is the vehicle's default."""
-
-    road: RoadSpec = Field(default_factory=_step_road)
-    duration_s: float | None = Field(
-        default=None,
-        ge=0.1,
-        le=600,
-        description="Horizon [s]; default: the vehicle's step grid (quarter-car 5 s, half-car "
-        "20 s) for a step, 60 s for bumps, the whole profile for an ISO 8608 road",
-    )
-    dt_s: float | None = Field(
-        default=None,
-        ge=1e-4,
-        le=0.1,
-        description="Grid step [s]; default: the vehicle's (step 1 ms / 2 ms, roads 5 ms)",
-    )
-    noise_seed: int | None = Field(
-        default=ofb.DEFAULT_NOISE_SEED,
-        ge=0,
-        le=2**53,
-        description="Seed of the sensor noise of an output-feedback controller (lqg, "
-        "static_output, discrete); null: no noise. State feedback reads no sensor.",
-    )
-
-    def values(self, v: Vehicle, model: StateSpaceModel) -> tuple[float, float]:
-        """``(duration_s, dt_s)``: the given ones, or the vehicle's defaults for this road."""
-        base = v.step_grid if isinstance(self.road, StepRoad) else v.road_grid
-        duration = self.duration_s
-        if duration is None and isinstance(self.road, ISO8608Road):
-            duration = min(600.0, road_duration_s(self.road, model.axle_positions_m))
-        return (
-            base.duration_s if duration is None else duration,
-            base.dt_s if self.dt_s is None else self.dt_s,
-        )
-
-    def grid(self, v: Vehicle, model: StateSpaceModel) -> TimeGrid:
-        """The time grid of this scenario for a vehicle.
-
-        Raises
-        ------
-        ScenarioError
-            An inconsistent grid (``dt_s`` above ``duration_s``, too many points),
-            located at ``scenario``.
-        """
-        duration, dt = self.values(v, model)
-        try:
-            return TimeGrid(duration_s=duration, dt_s=dt)
-        except ValidationError as exc:
-            msg = "; ".join(
-                str(e.get("msg", "")).removeprefix("Value error, ") for e in exc.errors()
-            )
-            raise ScenarioError(f"scenario: {msg}", loc=("scenario",)) from None
 
 
 def _passive() -> PassiveSpec:
@@ -207,7 +137,7 @@ class SimulationResult:
         judged on their scenarios.
     output_feedback : dict, optional
         Output feedback only: what the controller saw and did
-        (:attr:`core.output_feedback.OutputFeedbackRun.samples`).
+        (:attr:`core.output_feedback.designs.OutputFeedbackRun.samples`).
     """
 
     spec: SimulationSpec
@@ -261,8 +191,8 @@ def controller_report(
     ``{"feasibility", "achieved", "meets_specs", "violations", "spec_scenarios",
     "gain_max_abs", "modes"}`` (and for an FSFB from specs ``"method"``,
     ``"moved_modes"``, ``"evaluated"``), every number from the kernel on the
-    spec scenarios (:mod:`core.spec_check`). ``known``: metrics of the gain already
-    computed on a spec scenario (see :func:`core.spec_check.check_design`).
+    spec scenarios (:mod:`core.design.spec_check`). ``known``: metrics of the gain already
+    computed on a spec scenario (see :func:`core.design.spec_check.check_design`).
     """
     specs = specs or PAPER_SPECS
     name = label or {"fsfb": "FSFB", "lqr": "LQR", "ga_lqr": "GA-LQR"}.get(
@@ -360,14 +290,15 @@ def _run_output_feedback(
     model: StateSpaceModel,
     names: list[str],
 ) -> SimulationResult:
-    """:func:`run_simulation` of an output-feedback controller (:mod:`core.output_feedback`)."""
+    """:func:`run_simulation` of an output-feedback controller
+    (:mod:`core.output_feedback.designs`)."""
     design = _located("controller", lambda: ofb.design_output_feedback(model, c))
     given = spec.scenario.dt_s is not None
     grid = ofb.sampled_grid(c, spec.scenario.grid(v, model), given=given)
     road = spec.scenario.road
     run = _located(
         "scenario",
-        lambda: ofb.simulate_design(
+        lambda: ofb.output_feedback_response(
             model,
             design,
             road,
@@ -400,7 +331,7 @@ def output_feedback_report(
     """:func:`controller_report` of an output-feedback loop.
 
     The same keys, judged on the same spec scenarios, from the noisy
-    sampled-data simulation of the loop (:func:`core.output_feedback.assess_design`,
+    sampled-data simulation of the loop (:func:`core.output_feedback.designs.assess_design`,
     with the scenario's noise seed).
     """
     specs = spec.specs or PAPER_SPECS

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from core.model import StateSpaceModel
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.vehicles import half_car, quarter_car
+from core.models.model import StateSpaceModel
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.vehicles import half_car, quarter_car
 
 
 @pytest.fixture(scope="session")

@@ -64,10 +64,10 @@ import schemathesis
 
 from app.schemas import unstorable_reason
 from app.settings import Settings
-from core.design import validate_weights
-from core.errors import EngineError
-from core.ga_config import GAConfig
-from core.params import grid_points
+from core.base.errors import EngineError
+from core.design.methods import validate_weights
+from core.models.params import grid_points
+from core.optimisation.ga.config import GAConfig
 
 _SETTINGS = Settings()
 
@@ -85,8 +85,8 @@ def _vehicle_model(body: dict[str, Any]) -> tuple[Any, Any] | None:
 
 
 def _grid_rule(path: str, body: dict[str, Any]) -> str | None:
-    from core.engine import ScenarioSpec
-    from core.iso8608 import ISO8608Road, road_duration_s
+    from core.models.iso8608 import ISO8608Road, road_duration_s
+    from core.simulation.scenario import ScenarioSpec
 
     vm = _vehicle_model(body)
     if vm is None:
@@ -148,7 +148,7 @@ def _lqr_rule(spec: dict[str, Any]) -> str | None:
 
 
 def _place_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
-    from core.controllers import FSFBSpec, design_controller
+    from core.design.controllers import FSFBSpec, design_controller
 
     vm = _vehicle_model(body)
     if vm is None:
@@ -170,8 +170,8 @@ def _place_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 def _gain_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
     """An explicit gain's closed loop must stay within the simulator's bound (|x| <= 1e12)."""
+    from core.base.errors import SimulationError
     from core.engine import SimulationSpec, run_simulation
-    from core.errors import SimulationError
 
     vm = _vehicle_model(body)
     if vm is None or not isinstance(spec.get("K"), list):
@@ -211,7 +211,7 @@ def _model_and_spec(body: dict[str, Any], spec: dict[str, Any]) -> tuple[Any, An
 
 def _lqr_solvable_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
     """The LQR of ``spec`` on the request's model: a stabilising Riccati solution exists."""
-    from core.controllers import design_controller
+    from core.design.controllers import design_controller
 
     mc = _model_and_spec(body, spec)
     if mc is None:
@@ -225,7 +225,7 @@ def _lqr_solvable_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None
 
 def _engine_spec(spec: dict[str, Any]) -> dict[str, Any]:
     """``spec`` with only the fields of its controller kind (a route body has more)."""
-    from core import controllers as cs
+    from core.design import controllers as cs
 
     cls = {
         "lqr": cs.LQRSpec,
@@ -242,9 +242,9 @@ def _engine_spec(spec: dict[str, Any]) -> dict[str, Any]:
 
 def _design(model: Any, spec: Any) -> bool:
     """Design ``spec`` on ``model`` (state or output feedback); its closed loop is stable."""
-    from core.controllers import OUTPUT_FEEDBACK_KINDS, design_controller
-    from core.design import is_stable
-    from core.output_feedback import design_output_feedback
+    from core.design.controllers import OUTPUT_FEEDBACK_KINDS, design_controller
+    from core.models.loop import is_stable
+    from core.output_feedback.designs import design_output_feedback
 
     if spec.kind in OUTPUT_FEEDBACK_KINDS:
         return bool(design_output_feedback(model, spec).stable)
@@ -275,7 +275,7 @@ def _sensor_rule(spec: dict[str, Any]) -> str | None:
 
 
 def _pareto_rule(body: dict[str, Any], n_designs: int | None = None) -> str | None:
-    from core.pareto_config import ParetoVariables
+    from core.optimisation.pareto.config import ParetoVariables
 
     var = body.get("variables")
     if isinstance(var, dict):
@@ -295,7 +295,7 @@ def _pareto_size_rule(body: dict[str, Any], n_designs: int | None) -> str | None
     """The run's scenario grid and designs x points of a batch, as the service checks them."""
     from app.errors import ApiError
     from app.limits import check_pareto_scenario
-    from core.pareto_config import ParetoConfig
+    from core.optimisation.pareto.config import ParetoConfig
 
     try:
         cfg = ParetoConfig.model_validate(body)
@@ -344,7 +344,7 @@ def _spec_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 def _filter_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
     """The sensors (with their noise) give a Kalman filter with a stable error on the model."""
-    from core.estimation import EstimatorError
+    from core.output_feedback.estimation import EstimatorError
 
     mc = None if spec.get("kind") == "static_output" else _model_and_spec(body, spec)
     if mc is None:
@@ -360,9 +360,9 @@ def _filter_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
 
 def _sample_rate_rule(body: dict[str, Any], spec: dict[str, Any]) -> str | None:
     """A discrete controller's grid (a step dividing its period) fits ``max_sim_points``."""
-    from core.controllers import DiscreteSpec
-    from core.output_feedback import sampled_dt
-    from core.spec_check import spec_scenarios
+    from core.design.controllers import DiscreteSpec
+    from core.design.spec_check import spec_scenarios
+    from core.output_feedback.designs import sampled_dt
 
     rate = spec.get("sample_rate_hz")
     if spec.get("kind") != "discrete" or not isinstance(rate, int | float) or rate <= 0:

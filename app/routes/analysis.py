@@ -30,20 +30,20 @@ from app.vehicle_schemas import (
     SensitivityBody,
     overrides,
 )
-from core.actuator import saturation_study
-from core.comfort_study import comfort_study, iso_road_grid
-from core.controllers import design_controller
-from core.design import StateFeedback
+from core.base.errors import EngineError
+from core.design.controllers import design_controller
 from core.engine import resolve
-from core.errors import EngineError
-from core.frequency import frequency_response
-from core.iso8608 import ISO8608Road, synthesize
-from core.model import StateSpaceModel
-from core.params import StepRoad, TimeGrid
-from core.roads import Road
-from core.robustness import monte_carlo
-from core.sensitivity import sensitivity_study
-from core.vehicles import Params, Vehicle
+from core.models.iso8608 import ISO8608Road, synthesize
+from core.models.loop import StateFeedback
+from core.models.model import StateSpaceModel
+from core.models.params import StepRoad, TimeGrid
+from core.models.roads import Road
+from core.models.vehicles import Params, Vehicle
+from core.studies.actuator import saturation_study
+from core.studies.comfort_study import comfort_study, iso_road_grid
+from core.studies.frequency import frequency_response
+from core.studies.robustness import monte_carlo
+from core.studies.sensitivity import sensitivity_study
 
 router = APIRouter(prefix="/analysis", tags=["analysis"])
 

@@ -11,11 +11,17 @@ from app.deps import RunnerDep
 from app.errors import error_responses
 from app.schemas import HealthOut, MetricsOut, PresetsOut
 from core import __version__
-from core.ga_config import GAConfig, default_scenario
-from core.metric_registry import METRICS
-from core.params import CostWeights, HalfCosineBump
-from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES, PAPER_ROAD_DURATION_S, PAPER_SPECS
-from core.vehicles import HALF_CAR, QUARTER_CAR, VEHICLES
+from core.models.params import CostWeights, HalfCosineBump
+from core.models.presets import (
+    PAPER_BUMP_ROAD,
+    PAPER_FSFB_POLES,
+    PAPER_ROAD_DURATION_S,
+    PAPER_SPECS,
+)
+from core.models.vehicles import HALF_CAR, QUARTER_CAR, VEHICLES
+from core.optimisation.ga.config import GAConfig
+from core.simulation.metric_registry import METRICS
+from core.simulation.scenario import vehicle_scenario
 
 router = APIRouter(tags=["meta"])
 
@@ -107,7 +113,7 @@ def presets() -> dict[str, Any]:
         "ga": {
             "defaults": GAConfig().model_dump(mode="json"),
             "fields": _fields(GAConfig()),
-            "half_car_scenario": default_scenario(HALF_CAR).model_dump(mode="json"),
+            "half_car_scenario": vehicle_scenario(HALF_CAR).model_dump(mode="json"),
         },
     }
 

@@ -23,17 +23,22 @@ from app.kinds import NSGA2_KIND
 from app.routes.ga import JOB_LINKS, queue_job
 from app.routes.meta import _fields
 from app.schemas import JobOut, ParetoEvaluateOut, ParetoEvaluateRequest, ParetoOptionsOut
-from core.controllers import design_controller
-from core.errors import EngineError
-from core.pareto import evaluate_designs, objective_info, problem_for, reference_gains
-from core.pareto_config import (
+from core.base.errors import EngineError
+from core.design.controllers import design_controller
+from core.design.spec_check import SPEC_METRICS
+from core.optimisation.pareto.config import (
     OBJECTIVES,
     SCENARIO_LABELS,
     SCENARIOS,
     STEP_SPECS,
     ParetoConfig,
 )
-from core.spec_check import SPEC_METRICS
+from core.optimisation.pareto.problem import (
+    evaluate_designs,
+    objective_info,
+    pareto_problem,
+    reference_gains,
+)
 
 router = APIRouter(tags=["pareto"], responses=error_responses(400, 401, 403, 413, 422, 503))
 
@@ -82,7 +87,7 @@ def evaluate(body: ParetoEvaluateRequest, store: StoreDep, settings: SettingsDep
         limits.check_pareto_scenario(
             settings, cfg, max(n, 1), loc=("problem",), count_loc=("controllers",)
         )
-        problem = problem_for(cfg)
+        problem = pareto_problem(cfg)
     gains: dict[str, Any] = {}
     provenance: dict[str, dict[str, Any]] = {}
     if body.references:

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from core.comfort import wk_magnitude
-from core.design import design_place
-from core.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
-from core.sensitivity import sensitivity_study
-from core.vehicles import quarter_car
+from core.design.methods import design_place
+from core.models.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
+from core.models.vehicles import quarter_car
+from core.simulation.comfort import wk_magnitude
+from core.studies.sensitivity import sensitivity_study
 
 POLES = [[p.real, p.imag] for p in PAPER_FSFB_POLES]
 FSFB = {"kind": "fsfb", "poles": POLES}

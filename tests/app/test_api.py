@@ -94,7 +94,7 @@ def test_unknown_vehicle(client: TestClient) -> None:
 
 
 def test_metrics_registry(client: TestClient) -> None:
-    # reference: core.metric_registry, served as is; every key is <signal>_<stat>_<unit>
+    # reference: core.simulation.metric_registry, served as is; every key is <signal>_<stat>_<unit>
     m = client.get("/api/metrics").json()["metrics"]
     wk = m["body_accel_wk_rms_m_s2"]
     assert (wk["signal"], wk["stat"], wk["unit_token"]) == ("body_accel", "wk_rms", "m_s2")

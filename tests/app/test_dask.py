@@ -38,14 +38,14 @@ from app.main import create_app
 from app.runner import JobRunner
 from app.settings import Settings
 from app.store import Store
-from core.chunking import concat_rows, split_rows
-from core.ga import run
-from core.ga_config import GAConfig
-from core.ga_eval import evaluate_genes, problem_for
-from core.pareto import problem_for as pareto_problem
-from core.pareto_config import ParetoConfig
-from core.presets import PAPER_QUARTER_CAR
-from core.robustness import Uncertainty, monte_carlo
+from core.models.presets import PAPER_QUARTER_CAR
+from core.optimisation.chunking import concat_rows, split_rows
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import evaluate_genes, ga_problem
+from core.optimisation.pareto.config import ParetoConfig
+from core.optimisation.pareto.problem import pareto_problem as pareto_problem
+from core.studies.robustness import Uncertainty, monte_carlo
 
 from .conftest import free_port
 
@@ -124,7 +124,7 @@ def test_ga_and_monte_carlo_on_dask_equal_the_process_pool(
     assert [g["generation"] for g in on_dask] == list(range(13))
     assert on_dask == on_pool  # bit for bit: the same worker functions on the same states
     # both worked on other processes than this one: the engine here agrees too
-    assert on_pool == [h.to_json() for h in run(cfg).history]
+    assert on_pool == [h.to_json() for h in run_ga(cfg).history]
     # Monte Carlo (the request path's heaviest study) through either executor
     K = np.array([[1e3, 5e2, -2e3, 1e2]])
     u = Uncertainty(n_samples=300, seed=9)
@@ -152,7 +152,7 @@ def test_nsga2_generations_split_across_dask_workers_equal_the_process_pool(
 def test_chunks_join_to_the_whole_batch() -> None:
     """concat_rows of the chunks' evaluations is the whole batch's, bit for bit (GA, NSGA-II)."""
     cfg = GAConfig(population=40, seed=1)
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.random.default_rng(3).uniform(p.lo, p.hi, size=(40, p.lo.size))
     whole = evaluate_genes(p, genes)
     joined = concat_rows([evaluate_genes(p, c) for c in split_rows(genes, 3)])
@@ -171,7 +171,7 @@ def test_chunks_join_to_the_whole_batch() -> None:
 def test_population_evaluation_is_independent_of_the_batch() -> None:
     """Splitting a population into chunks changes no bit of any candidate's result."""
     cfg = GAConfig(population=40, seed=1)
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.random.default_rng(3).uniform(p.lo, p.hi, size=(40, p.lo.size))
     whole = evaluate_genes(p, genes)
     parts = [evaluate_genes(p, genes[i : i + 13]) for i in range(0, 40, 13)]
@@ -213,7 +213,7 @@ def test_a_dask_worker_killed_mid_generation_changes_nothing(
             time.sleep(0.1)
         got = c.get(f"/api/ga/jobs/{job['id']}").json()
         assert got["status"] == "done", got
-        assert got["history"] == [h.to_json() for h in run(GAConfig(**cfg)).history]
+        assert got["history"] == [h.to_json() for h in run_ga(GAConfig(**cfg)).history]
     assert pids[victim] not in _worker_pids(cluster).values()  # the nanny started a new one
 
 
@@ -323,7 +323,7 @@ def test_a_lost_scheduler_interrupts_the_job_and_it_resumes_identically(tmp_path
             got = c.get(f"/api/ga/jobs/{job['id']}").json()
             assert (got["status"], got["stop_reason"]) == ("interrupted", "executor lost"), got
             k = got["generations_done"] + 1
-            ref = [h.to_json() for h in run(GAConfig(**cfg)).history]
+            ref = [h.to_json() for h in run_ga(GAConfig(**cfg)).history]
             assert got["history"] == ref[:k]  # nothing half-stored
             _stop(procs[1])
             procs = [_scheduler(port), _worker(port)]  # a new cluster at the same address

@@ -21,8 +21,8 @@ from app import worker
 from app.kinds import KINDS, JobKind, get_kind, register
 from app.main import create_app
 from app.settings import Settings
-from core.ga import run
-from core.ga_config import GAConfig
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
 
 from .conftest import Server
 
@@ -142,7 +142,7 @@ def test_a_registered_kind_runs_through_the_same_runner(client_factory: Factory)
         job_id = c.portal.call(lambda: runner.submit(cfg, kind="ga-copy"))  # type: ignore[union-attr]
         got = _wait_done(c, job_id)
         assert (got["kind"], got["status"]) == ("ga-copy", "done")
-        assert got["history"] == [h.to_json() for h in run(cfg).history]
+        assert got["history"] == [h.to_json() for h in run_ga(cfg).history]
         assert c.get("/api/ga/jobs").json()["items"][0]["kind"] == "ga-copy"
         assert (
             c.post("/api/ga/jobs", json={"population": 8, "generations": 1}).json()["kind"] == "ga"
@@ -188,7 +188,7 @@ def test_sigterm_closes_streams_1012_and_interrupts_jobs_resumably(
     k = len(got["history"])
     # the same run stopped after k - 1 generations has the first k summaries (the
     # generation count only decides when to stop)
-    ref = [h.to_json() for h in run(GAConfig(**{**cfg, "generations": k - 1})).history]
+    ref = [h.to_json() for h in run_ga(GAConfig(**{**cfg, "generations": k - 1})).history]
     assert k >= 4 and got["history"] == ref  # the checkpoints are intact
 
 
@@ -199,8 +199,8 @@ def test_offload_runs_a_study_on_the_service_executor(client: TestClient) -> Non
     import numpy as np
 
     from app.executors import offload
-    from core.presets import PAPER_QUARTER_CAR
-    from core.robustness import Uncertainty, monte_carlo
+    from core.models.presets import PAPER_QUARTER_CAR
+    from core.studies.robustness import Uncertainty, monte_carlo
 
     K, u = np.zeros((1, 4)), Uncertainty(n_samples=20, seed=4)
     request: Any = SimpleNamespace(app=client.app)

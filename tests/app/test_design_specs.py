@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from core.feasibility import MAX_EIGENVECTOR_CONDITION
-from core.presets import PAPER_SPECS
+from core.design.feasibility import MAX_EIGENVECTOR_CONDITION
+from core.models.presets import PAPER_SPECS
 
 SPECS = PAPER_SPECS.model_dump()
 
@@ -70,7 +70,7 @@ def test_half_car_default_specs_within_force_or_infeasible(client: TestClient) -
     for v in b["violations"]:
         assert v["reason"] and v["limit"] == pytest.approx(SPECS[v["spec"]])
     # no ill-conditioned gain is ever called feasible: check the conditioning independently
-    from core.vehicles import VEHICLES
+    from core.models.vehicles import VEHICLES
 
     m = VEHICLES["half-car"].model()
     _, V = np.linalg.eig(m.A - m.B_u @ np.array([b["K"]]))
@@ -147,13 +147,13 @@ def test_ga_job_carries_the_specs_it_was_started_with(client: TestClient) -> Non
 
 def test_ga_constraints_follow_the_specs() -> None:
     # reference: the mapping documented on GAConfig.specs
-    from core.ga import initial_state
-    from core.ga_config import GAConfig
-    from core.params import DesignSpecs
+    from core.models.params import DesignSpecs
+    from core.optimisation.ga.algorithm import start_ga
+    from core.optimisation.ga.config import GAConfig
 
     specs = DesignSpecs(**{**SPECS, "rms_body_accel_m_s2": 0.2, "settling_time_s": 1.0,
                            "max_force_n": 15000.0})  # fmt: skip
-    _, summ = initial_state(GAConfig(population=8, seed=3, specs=specs))
+    _, summ = start_ga(GAConfig(population=8, seed=3, specs=specs))
     by = {c["name"]: c for c in summ.constraints}
     assert by["F1_rms_accel"]["limit"] == 0.2
     assert by["F3_dominant_pole"]["limit"] == pytest.approx(-4.0)

@@ -45,8 +45,8 @@ from app import worker
 from app.main import create_app
 from app.settings import Settings
 from app.store import Store
-from core.ga import run
-from core.ga_config import GAConfig
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
 
 from .conftest import Server
 
@@ -76,7 +76,7 @@ def _history(c: TestClient, job_id: str) -> list[dict[str, Any]]:
 
 
 def _reference(cfg: dict[str, Any]) -> list[dict[str, Any]]:
-    return [h.to_json() for h in run(GAConfig(**cfg)).history]
+    return [h.to_json() for h in run_ga(GAConfig(**cfg)).history]
 
 
 def _err(r: Any, status: int, *needles: str) -> dict[str, Any]:

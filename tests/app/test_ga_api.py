@@ -8,8 +8,8 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-from core.ga import run
-from core.ga_config import GAConfig
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
 
 SMALL = {"population": 20, "generations": 8, "seed": 4}
 
@@ -35,7 +35,7 @@ def test_job_runs_streams_and_matches_the_engine(client: TestClient) -> None:
     assert gens == list(range(9))  # ordered, each once
     term = events[-1]
     assert term["status"] == "done" and term["stop_reason"] == "generations"
-    ref = run(GAConfig(**SMALL))
+    ref = run_ga(GAConfig(**SMALL))
     assert term["result"]["best"]["best_genes"] == ref.best.best_genes
     full = client.get(f"/api/ga/jobs/{job['id']}").json()
     assert full["status"] == "done" and len(full["history"]) == 9

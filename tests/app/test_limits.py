@@ -15,8 +15,8 @@ from starlette.websockets import WebSocketDisconnect
 from app import limits, worker
 from app.errors import ApiError
 from app.settings import Settings
-from core.ga_config import MAX_GENERATIONS, MAX_POPULATION, GAConfig
-from core.params import MAX_HORIZON, MAX_POINTS
+from core.models.params import MAX_HORIZON, MAX_POINTS
+from core.optimisation.ga.config import MAX_GENERATIONS, MAX_POPULATION, GAConfig
 
 Factory = Callable[..., TestClient]
 LONG = {"population": 200, "generations": 1000}

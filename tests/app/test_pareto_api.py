@@ -2,7 +2,7 @@
 
 References: ``POST /api/simulate`` with a front point's gain on the run's scenario
 (the service's single-simulation path: the objectives must match to 1e-9
-relative), :func:`core.pareto_run.run` in this process (the same seed gives the
+relative), :func:`core.optimisation.pareto.run.run_pareto` in this process (the same seed gives the
 same summaries bit for bit), Pareto dominance by definition, and a real server
 killed with SIGKILL (tests/app/conftest.py ``Server``).
 """
@@ -19,8 +19,8 @@ import pytest
 from fastapi.testclient import TestClient
 from websockets.sync.client import connect
 
-from core.pareto_config import ParetoConfig
-from core.pareto_run import run
+from core.optimisation.pareto.config import ParetoConfig
+from core.optimisation.pareto.run import run_pareto
 
 from .conftest import Server
 
@@ -81,7 +81,7 @@ def test_a_run_streams_every_generation_and_ends_with_the_front(finished: Any) -
     assert detail["kind"] == "nsga2" and [h["generation"] for h in detail["history"]] == gens
     assert c.get("/api/ga/jobs").json()["items"][0]["kind"] == "nsga2"
     # the same seed in this process: the same summaries, bit for bit
-    ref = run(ParetoConfig(**cfg))
+    ref = run_pareto(ParetoConfig(**cfg))
     assert _canon(detail["history"]) == _canon(ref.history)
 
 

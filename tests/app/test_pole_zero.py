@@ -7,9 +7,9 @@ import math
 import numpy as np
 from fastapi.testclient import TestClient
 
-from core.controllers import LQRSpec, design_controller
-from core.design import close_loops
-from core.vehicles import vehicle
+from core.design.controllers import LQRSpec, design_controller
+from core.models.loop import close_loops
+from core.models.vehicles import vehicle
 
 SPECS = {
     "overshoot_pct": 25.0,

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from fastapi.testclient import TestClient
 
-from core.ga_config import MAX_GENERATIONS, MAX_POPULATION, GAConfig
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.vehicles import half_car, quarter_car
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.vehicles import half_car, quarter_car
+from core.optimisation.ga.config import MAX_GENERATIONS, MAX_POPULATION, GAConfig
 
 
 def test_ga_fields_carry_the_config_limits(client: TestClient) -> None:
     f = client.get("/api/presets").json()["ga"]["fields"]
-    # reference: the GAConfig field declarations (core/ga_config.py)
+    # reference: the GAConfig field declarations (core/optimisation/ga/config.py)
     assert f["population"]["minimum"] == 4 and f["population"]["maximum"] == MAX_POPULATION
     assert f["generations"]["minimum"] == 1 and f["generations"]["maximum"] == MAX_GENERATIONS
     assert f["elite_fraction"]["exclusive_minimum"] and f["elite_fraction"]["minimum"] == 0

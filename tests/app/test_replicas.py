@@ -20,8 +20,8 @@ from typing import Any
 import pytest
 from websockets.sync.client import connect
 
-from core.ga import run
-from core.ga_config import GAConfig
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
 
 from .conftest import Server
 
@@ -84,7 +84,7 @@ def test_a_job_on_a_streams_on_b_once_in_order_and_cancels_from_b(
     gens = [m["generation"] for m in msgs if m["type"] == "generation"]
     assert gens == list(range(26))  # every generation exactly once, in order
     assert msgs[-1]["status"] == "done"
-    ref = run(GAConfig(**cfg))  # the engine in this process, same seed
+    ref = run_ga(GAConfig(**cfg))  # the engine in this process, same seed
     assert [m["summary"] for m in msgs[:-1]] == [h.to_json() for h in ref.history]
     # live ones (after the stored tail) carry stored_at: the last arrived within 1 s of it
     live = [(t, m) for t, m in events if m.get("stored_at") is not None]
@@ -125,7 +125,7 @@ def test_a_sigkilled_replica_is_taken_over_and_its_job_ends_identically(
     msgs = [m for _, m in events]
     assert msgs[-1]["status"] == "done", msgs[-1]
     assert [m["generation"] for m in msgs[:-1]] == list(range(41))
-    ref = run(GAConfig(**cfg))
+    ref = run_ga(GAConfig(**cfg))
     assert msgs[-1]["result"]["best"] == ref.history[-1].to_json()
     final = _get(f"{b.url}/api/ga/jobs/{job['id']}")
     assert [s["generation"] for s in final["history"]] == list(range(41))  # each stored once

@@ -24,7 +24,7 @@ from app import worker
 from app.main import STATIC_DIR
 from app.security import RedactTokenFilter, origin_allowed, redact, requires_token
 from app.settings import Settings, is_loopback
-from core.ga_config import GAConfig
+from core.optimisation.ga.config import GAConfig
 
 from .conftest import Server, free_port
 

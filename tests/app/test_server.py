@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 from websockets.sync.client import connect
 
-from core.ga import run
-from core.ga_config import GAConfig
+from core.optimisation.ga.algorithm import run_ga
+from core.optimisation.ga.config import GAConfig
 
 from .conftest import Server
 
@@ -51,7 +51,7 @@ def test_real_server_streams_a_whole_ga(server_factory: type[Server]) -> None:
     assert gens == list(range(31))
     assert events[-1]["status"] == "done"
     # the same numbers as the engine in this process (same seed)
-    assert events[-1]["result"]["best"]["best_genes"] == run(GAConfig()).best.best_genes
+    assert events[-1]["result"]["best"]["best_genes"] == run_ga(GAConfig()).best.best_genes
 
 
 @pytest.mark.timeout(300)
@@ -72,7 +72,7 @@ def test_sigkill_restart_loses_nothing_and_resumes_identically(
     stored = after["history"]
     k = len(stored)
     assert 5 <= k < 41 and [s["generation"] for s in stored] == list(range(k))
-    ref = run(GAConfig(**cfg))
+    ref = run_ga(GAConfig(**cfg))
     # every stored generation is intact: equal to the uninterrupted run's
     assert stored == [h.to_json() for h in ref.history[:k]]
     # resume finishes with the same result as the uninterrupted run

@@ -164,7 +164,7 @@ def test_csv_export_has_time_s_units_and_metrics(page: Any) -> None:
     assert all(c.endswith("]") and " [" in c for c in cols[1:])  # every column has its unit
     assert "Passive: body_position [m]" in cols
     # every sample of the grid, not the plot's decimated series: the quarter-car step is
-    # 5 s at 1 ms (core/vehicles.py step_grid), so 5001 rows
+    # 5 s at 1 ms (core/models/vehicles.py step_grid), so 5001 rows
     t = [float(r[0]) for r in rows[1:]]
     assert len(t) == 5001
     assert t[0] == 0.0 and math.isclose(t[-1], 5.0, rel_tol=1e-12)

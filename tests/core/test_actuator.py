@@ -9,35 +9,36 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from core.actuator import (
+from core.base.errors import ScenarioError
+from core.design.methods import design_lqr, design_place
+from core.models.loop import closed_loop
+from core.models.model import StateSpaceModel
+from core.models.params import StepRoad, TimeGrid
+from core.models.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES
+from core.models.roads import road_profile
+from core.numerics.foh import foh_trajectories
+from core.simulation.response import simulate
+from core.studies.actuator import (
     _final_outputs,
     _step_limited,
     actuator_demand,
     demand_of_response,
+    saturated_response,
     saturation_study,
-    simulate_saturated,
 )
-from core.design import closed_loop, design_lqr, design_place
-from core.errors import ScenarioError
-from core.model import StateSpaceModel
-from core.params import StepRoad, TimeGrid
-from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES
-from core.response import simulate
-from core.roads import road_profile
-from core.simulate import simulate_batch
 
 GRID = TimeGrid(duration_s=5.0, dt_s=1e-3)
 ROAD = StepRoad(amplitude_m=0.1)
 
 
 def test_limit_above_the_peak_changes_nothing(qcar: StateSpaceModel) -> None:
-    # reference: core.response.simulate (the linear engine); a limit the force never
+    # reference: core.simulation.response.simulate (the linear engine); a limit the force never
     # reaches must give exactly the linear result
     c = design_place(qcar, PAPER_FSFB_POLES)
     lin = simulate(qcar, c, ROAD, GRID)
     peak = lin.metrics["force_peak_n"]
     assert isinstance(peak, float)
-    sat = simulate_saturated(qcar, c, ROAD, GRID, force_limit_n=peak * 1.0001)
+    sat = saturated_response(qcar, c, ROAD, GRID, force_limit_n=peak * 1.0001)
     assert sat.first_saturation_s is None and sat.fraction_saturated == 0.0
     for name, y in lin.outputs.items():
         scale = max(float(np.max(np.abs(y))), 1e-300)
@@ -53,7 +54,7 @@ def test_limit_above_the_peak_changes_nothing(qcar: StateSpaceModel) -> None:
 def test_limited_stepping_is_exact_while_unsaturated(
     vehicle: str, request: pytest.FixtureRequest
 ) -> None:
-    # reference: simulate_batch of the linear closed loop. The step-by-step scheme used
+    # reference: foh_trajectories of the linear closed loop. The step-by-step scheme used
     # once the limit is reached must itself be the linear discretisation when the limit
     # is never hit (so switching to it cannot change an unsaturated response)
     model: StateSpaceModel = request.getfixturevalue(vehicle)
@@ -64,7 +65,7 @@ def test_limited_stepping_is_exact_while_unsaturated(
     w = road_profile(road, t, model.axle_positions_m)
     X = _step_limited(model, c.K, w, 1e-3, 1e12, 0, np.zeros(n))
     cl = closed_loop(model, c.K)
-    ref = simulate_batch(
+    ref = foh_trajectories(
         cl.A[None], cl.B[None], np.eye(n)[None], np.zeros((1, n, w.shape[1])), w, 1e-3
     )
     ref_x = ref[0].T
@@ -86,7 +87,7 @@ def test_saturated_response_matches_an_ode_solver(qcar: StateSpaceModel) -> None
     errors = []
     for dt in (1e-3, 5e-4):
         grid = TimeGrid(duration_s=2.5, dt_s=dt)
-        sat = simulate_saturated(qcar, c, ROAD, grid, force_limit_n=L)
+        sat = saturated_response(qcar, c, ROAD, grid, force_limit_n=L)
         assert sat.first_saturation_s is not None and 0 < sat.fraction_saturated < 1
         sol = solve_ivp(
             rhs, (0.0, 2.5), np.zeros(4), t_eval=sat.t, rtol=1e-11, atol=1e-14, method="DOP853"
@@ -116,7 +117,7 @@ def test_limited_steady_state(qcar: StateSpaceModel) -> None:
     assert lin_final is not None
     f_ss = abs(lin_final[qcar.output_index("actuator_force")])
     L = 0.5 * f_ss
-    sat = simulate_saturated(qcar, c, ROAD, grid, force_limit_n=L)
+    sat = saturated_response(qcar, c, ROAD, grid, force_limit_n=L)
     lim_final = _final_outputs(qcar, c.K, np.array([0.1]), L)
     assert lim_final is not None
     x = -np.linalg.solve(
@@ -139,7 +140,7 @@ def test_limit_bounds_a_linearly_unstable_loop(qcar: StateSpaceModel) -> None:
     # and the body settles where K2 ws + 2 kN balance: ws = -2000 / K2 (front end up)
     K = np.array([[0.0, 0.0, -1.2 * 59_600.0, 0.0]])
     grid = TimeGrid(duration_s=20.0, dt_s=1e-3)
-    sat = simulate_saturated(qcar, K, StepRoad(amplitude_m=0.01), grid, force_limit_n=2000.0)
+    sat = saturated_response(qcar, K, StepRoad(amplitude_m=0.01), grid, force_limit_n=2000.0)
     assert sat.first_saturation_s is not None
     json.dumps(sat.to_json(), allow_nan=False)
     assert np.max(np.abs(sat.outputs["actuator_force"])) <= 2000.0
@@ -164,7 +165,7 @@ def test_demand_closed_form() -> None:
 
 
 def test_demand_of_a_response(qcar: StateSpaceModel) -> None:
-    # reference: the force and power figures of core.response.simulate's metrics
+    # reference: the force and power figures of core.simulation.response.simulate's metrics
     c = design_place(qcar, PAPER_FSFB_POLES)
     r = simulate(qcar, c, ROAD, GRID)
     d = demand_of_response(r)
@@ -178,13 +179,13 @@ def test_bad_limits(qcar: StateSpaceModel) -> None:
     c = design_place(qcar, PAPER_FSFB_POLES)
     for bad in (0.0, -5.0, float("nan"), float("inf")):
         with pytest.raises(ScenarioError, match="force_limit_n"):
-            simulate_saturated(qcar, c, ROAD, GRID, force_limit_n=bad)
+            saturated_response(qcar, c, ROAD, GRID, force_limit_n=bad)
     with pytest.raises(ScenarioError, match="same length"):
         actuator_demand([1.0, 2.0], [1.0], 0.1)
 
 
 def test_saturation_study_keeps_both_responses_to_plot(qcar: StateSpaceModel) -> None:
-    from core.actuator import SERIES_POINTS
+    from core.studies.actuator import SERIES_POINTS
 
     c = design_place(qcar, PAPER_FSFB_POLES)
     grid = TimeGrid(duration_s=5.0, dt_s=0.001)
@@ -195,14 +196,14 @@ def test_saturation_study_keeps_both_responses_to_plot(qcar: StateSpaceModel) ->
     t = np.asarray(series["t"])
     assert t.size <= SERIES_POINTS and t[0] == 0.0
     step = round((t[1] - t[0]) / grid.dt_s)
-    # reference: the limited response of simulate_saturated, every step-th sample
-    ref = simulate_saturated(qcar, c, road, grid, force_limit_n=5000.0)
+    # reference: the limited response of saturated_response, every step-th sample
+    ref = saturated_response(qcar, c, road, grid, force_limit_n=5000.0)
     lim = np.asarray(series["outputs"]["actuator_force"]["limited"])
     np.testing.assert_allclose(lim, ref.outputs["actuator_force"][::step], rtol=1e-12, atol=1e-9)
     assert np.max(np.abs(lim)) <= 5000.0 * (1 + 1e-12)
-    # reference: the unlimited closed loop of simulate_batch on the same road
+    # reference: the unlimited closed loop of foh_trajectories on the same road
     cl = closed_loop(qcar, c)
-    Y = simulate_batch(cl.A[None], cl.B[None], cl.C[None], cl.D[None], ref.road, grid.dt_s)[0]
+    Y = foh_trajectories(cl.A[None], cl.B[None], cl.C[None], cl.D[None], ref.road, grid.dt_s)[0]
     i = qcar.output_index("body_position")
     lin = np.asarray(series["outputs"]["body_position"]["linear"])
     np.testing.assert_allclose(lin, Y[i][::step], rtol=1e-12, atol=1e-12)

@@ -6,17 +6,17 @@ import control
 import numpy as np
 import pytest
 
-from core.batch_lqr import lqr_batch
-from core.ga_config import GAConfig
-from core.ga_eval import problem_for, weights_from_genes
-from core.model import StateSpaceModel
+from core.models.model import StateSpaceModel
+from core.numerics.batch_lqr import lqr_batch
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import ga_problem, weights_from_genes
 
 
 @pytest.mark.parametrize("vehicle", ["quarter-car", "half-car"])
 def test_equals_control_lqr(vehicle: str, qcar: StateSpaceModel, hcar: StateSpaceModel) -> None:
     # reference: control.lqr (scipy's Schur solver) per member, 1e-9 relative (issue 16)
     model = qcar if vehicle == "quarter-car" else hcar
-    p = problem_for(GAConfig(vehicle=vehicle))
+    p = ga_problem(GAConfig(vehicle=vehicle))
     genes = np.random.default_rng(11).uniform(p.lo, p.hi, (24, 5))
     Q, R = weights_from_genes(p, genes)
     sol = lqr_batch(model.A, model.B_u, Q, R)
@@ -74,7 +74,7 @@ def test_poles_are_those_of_the_returned_gain(
     # the poles come from the Hamiltonian's stable eigenvalues (or eig(A - B K) for a refined
     # member); reference: numpy eigvals of A - B K of the returned gain, 1e-10 relative
     model = qcar if vehicle == "quarter-car" else hcar
-    p = problem_for(GAConfig(vehicle=vehicle))
+    p = ga_problem(GAConfig(vehicle=vehicle))
     genes = np.random.default_rng(5).uniform(p.lo, p.hi, (80, 5))
     Q, R = weights_from_genes(p, genes)
     sol = lqr_batch(model.A, model.B_u, Q, R)

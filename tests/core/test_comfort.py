@@ -9,7 +9,13 @@ import control
 import numpy as np
 import pytest
 
-from core.comfort import (
+from core.base.errors import ScenarioError
+from core.design.methods import design_place
+from core.models.model import StateSpaceModel
+from core.models.params import TimeGrid
+from core.models.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES
+from core.numerics.foh import foh_trajectories
+from core.simulation.comfort import (
     COMFORT_BANDS,
     comfort_bands,
     comfort_metrics,
@@ -24,13 +30,7 @@ from core.comfort import (
     wk_state_space,
     wk_weighted_output,
 )
-from core.design import design_place
-from core.errors import ScenarioError
-from core.model import StateSpaceModel
-from core.params import TimeGrid
-from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES
-from core.response import simulate
-from core.simulate import simulate_batch
+from core.simulation.response import simulate
 
 DT = 1e-3
 
@@ -57,11 +57,11 @@ def test_state_space_realisation_is_wk() -> None:
 
 
 def test_modal_filter_equals_state_space_simulation() -> None:
-    # reference: simulate_batch (exact first-order hold) of the 8-state realisation
+    # reference: foh_trajectories (exact first-order hold) of the 8-state realisation
     rng = np.random.default_rng(3)
     a = rng.standard_normal(20001)
     A, B, C, D = wk_state_space()
-    ref = simulate_batch(A[None], B[None], C[None], D[None], a[:, None], DT)[0, 0]
+    ref = foh_trajectories(A[None], B[None], C[None], D[None], a[:, None], DT)[0, 0]
     got = weight_wk(a, DT, interpolation="linear")
     assert np.max(np.abs(got - ref)) / np.max(np.abs(ref)) <= 1e-12
 

@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from core.crossings import first_crossing, last_exit
+from core.numerics.crossings import first_crossing, last_exit
 
 Array = npt.NDArray[np.float64]
 

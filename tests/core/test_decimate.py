@@ -1,12 +1,12 @@
-"""Min/max decimation of plotted series (core.decimate)."""
+"""Min/max decimation of plotted series (core.simulation.decimate)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from core.decimate import MIN_POINTS, minmax_indices
-from core.errors import EngineError
+from core.base.errors import EngineError
+from core.simulation.decimate import MIN_POINTS, minmax_indices
 
 
 def test_short_series_are_kept_whole() -> None:

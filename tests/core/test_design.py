@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from core.design import (
+from core.base.errors import PolePlacementError, UncontrollableError, WeightError
+from core.design.methods import (
     damping_from_overshoot,
     design_lqr,
     design_place,
     dominant_poles_from_specs,
     poles_from_specs,
 )
-from core.errors import PolePlacementError, UncontrollableError, WeightError
-from core.model import StateSpaceModel, modes
-from core.presets import PAPER_FSFB_POLES, PAPER_SPECS
+from core.models.model import StateSpaceModel, modes
+from core.models.presets import PAPER_FSFB_POLES, PAPER_SPECS
 
 
 def _match(achieved: np.ndarray, want: np.ndarray) -> float:
@@ -132,8 +132,8 @@ def _tf_at(A: np.ndarray, b: np.ndarray, c: np.ndarray, d: float, s: complex) ->
 def test_loop_zeros_quarter_car_match_the_numerator_roots() -> None:
     from scipy import signal
 
-    from core.design import loop_zeros
-    from core.vehicles import vehicle
+    from core.models.loop import loop_zeros
+    from core.models.vehicles import vehicle
 
     m = vehicle("quarter-car").model()
     i = m.output_index("body_position")
@@ -147,9 +147,9 @@ def test_loop_zeros_quarter_car_match_the_numerator_roots() -> None:
 
 @pytest.mark.parametrize("name", ["quarter-car", "half-car"])
 def test_loop_zeros_closed_loop_make_the_transfer_vanish(name: str) -> None:
-    from core.controllers import LQRSpec, design_controller
-    from core.design import close_loops, loop_zeros
-    from core.vehicles import vehicle
+    from core.design.controllers import LQRSpec, design_controller
+    from core.models.loop import close_loops, loop_zeros
+    from core.models.vehicles import vehicle
 
     m = vehicle(name).model()
     K = design_controller(m, LQRSpec(kind="lqr", Q_diag=[1.0] * m.n_states, R=1e-8)).K

@@ -6,20 +6,20 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from core.design import design_lqr
-from core.discrete import (
+from core.base.errors import DesignError, ScenarioError
+from core.design.methods import design_lqr
+from core.models.model import StateSpaceModel
+from core.models.params import StepRoad, TimeGrid
+from core.output_feedback.discrete import (
     design_discrete,
     discrete_cost,
     discrete_loop,
+    sampled_data_response,
     sampled_steady_state,
-    simulate_sampled,
     zoh,
 )
-from core.errors import DesignError, ScenarioError
-from core.lqg import OutputFeedback, design_lqg
-from core.model import StateSpaceModel
-from core.noisy_response import simulate_output_feedback
-from core.params import StepRoad, TimeGrid
+from core.output_feedback.lqg import OutputFeedback, design_lqg
+from core.output_feedback.noisy_response import noisy_output_feedback_response
 
 Q_MILD = np.diag([1.0, 1.0, 1.0, 0.1])
 STEP = StepRoad(amplitude_m=0.1)
@@ -36,16 +36,17 @@ def designs(qcar: StateSpaceModel) -> tuple[object, OutputFeedback]:
 def test_1_khz_without_delay_approaches_the_continuous_loop(
     qcar: StateSpaceModel, designs: tuple[object, OutputFeedback]
 ) -> None:
-    # reference: the continuous LQG (core.noisy_response, no noise); a sampled-data loop
+    # reference: the continuous LQG (core.output_feedback.noisy_response, no noise); a sampled-data
+    # loop
     # tends to it as dt -> 0: step metrics within 1 % for the discrete design (dlqr),
     # 2 % for the emulations (Tustin, ZOH), whose sample sees the force one period late
     lqr, c = designs
-    cont = simulate_output_feedback(qcar, c, STEP, GRID, seed=None).metrics
+    cont = noisy_output_feedback_response(qcar, c, STEP, GRID, seed=None).metrics
     for method, tol in (("dlqr", 0.01), ("tustin", 0.02), ("zoh", 0.02)):
         d = design_discrete(
             qcar, lqr, continuous=c, sample_rate_hz=1000.0, delay_samples=0, method=method
         )
-        m = simulate_sampled(qcar, d, STEP, GRID, seed=None).metrics
+        m = sampled_data_response(qcar, d, STEP, GRID, seed=None).metrics
         for k in STEP_KEYS:
             assert m[k] == pytest.approx(cont[k], rel=tol), (method, k)
         assert (
@@ -63,11 +64,11 @@ def test_200_hz_with_one_sample_delay_reports_its_cost(
     # reference: the continuous LQG; the degradation is reported (record_property) and
     # the delay-compensated dlqr degrades no more than 2 % on these step metrics
     lqr, c = designs
-    cont = simulate_output_feedback(qcar, c, STEP, GRID, seed=None).metrics
+    cont = noisy_output_feedback_response(qcar, c, STEP, GRID, seed=None).metrics
     for method in ("dlqr", "tustin"):
         d = design_discrete(qcar, lqr, continuous=c, method=method)
         assert d.sample_rate_hz == 200.0 and d.delay_samples == 1
-        m = simulate_sampled(qcar, d, STEP, GRID, seed=None).metrics
+        m = sampled_data_response(qcar, d, STEP, GRID, seed=None).metrics
         cost = {
             k: m[k] / cont[k] - 1.0 for k in (*STEP_KEYS, "force_peak_n", "body_accel_peak_m_s2")
         }
@@ -120,7 +121,7 @@ def test_steady_state_and_run_are_consistent(
     # controller run on the simulation's own measurements gives the same forces
     lqr, c = designs
     d = design_discrete(qcar, lqr, continuous=c)
-    r = simulate_sampled(qcar, d, STEP, TimeGrid(duration_s=3.0, dt_s=1e-3), seed=4)
+    r = sampled_data_response(qcar, d, STEP, TimeGrid(duration_s=3.0, dt_s=1e-3), seed=4)
     yss = sampled_steady_state(qcar, c.measurement, d.law, r.road[0])
     A, Bw, _ = discrete_loop(qcar, c.measurement, d.law)
     s = np.linalg.solve(np.eye(A.shape[0]) - A, Bw @ r.road[0])
@@ -139,9 +140,9 @@ def test_timing_errors(qcar: StateSpaceModel, designs: tuple[object, OutputFeedb
         design_discrete(qcar, lqr, continuous=c, sample_rate_hz=0.0)
     d = design_discrete(qcar, lqr, continuous=c, sample_rate_hz=300.0)
     with pytest.raises(ScenarioError, match="whole multiple"):
-        simulate_sampled(qcar, d, STEP, TimeGrid(duration_s=1.0, dt_s=1e-3))
+        sampled_data_response(qcar, d, STEP, TimeGrid(duration_s=1.0, dt_s=1e-3))
     with pytest.raises(DesignError, match="needs the LQR weights"):
-        from core.design import StateFeedback
+        from core.models.loop import StateFeedback
 
         g = StateFeedback("fsfb", lqr.K, lqr.closed_loop_poles)  # type: ignore[attr-defined]
         design_discrete(qcar, g, continuous=c)

@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-from core.estimation import (
+from core.models.model import StateSpaceModel
+from core.models.road_noise import road_noise
+from core.models.sensors import SensorSpec, default_sensors, full_state_sensors, measurement
+from core.output_feedback.estimation import (
     discrete_kalman,
     discrete_noise,
     estimator_model,
     kalman,
     pbh_detectability,
 )
-from core.model import StateSpaceModel
-from core.road_noise import road_noise
-from core.sensors import SensorSpec, default_sensors, full_state_sensors, measurement
 
 
 def _est(model: StateSpaceModel, sensors: object = None, **kw: float) -> object:
@@ -84,7 +84,14 @@ def test_kalman_gain_without_cross_covariance_is_control_lqe(
     GWG = est.G @ est.W @ est.G.T
     res = est.A @ kf.P + kf.P @ est.A.T - kf.P @ est.C.T @ np.linalg.solve(R, est.C @ kf.P) + GWG
     assert np.linalg.norm(res) <= 1e-10 * np.linalg.norm(GWG)
-    np.testing.assert_allclose(kf.L, kf.P @ est.C.T @ np.linalg.inv(R), rtol=1e-12, atol=0)
+    # L = P C' R^-1 computed two ways (kalman() works on scaled outputs): each product of
+    # n-term sums is exact to gamma_n = n eps per entry *of the absolute products*
+    # (Higham, Accuracy and Stability, 3.5), not of |L|, which cancels on the half-car
+    # (1.7e-12 relative seen on an AMD EPYC); two such roundings give the 2 n eps bound
+    Ri = np.linalg.inv(R)
+    scale = np.abs(kf.P) @ np.abs(est.C.T) @ np.abs(Ri)
+    bound = 2 * kf.P.shape[0] * np.finfo(float).eps * scale
+    assert np.all(np.abs(kf.L - kf.P @ est.C.T @ Ri) <= bound)
     L_ref, _, _ = control.lqe(est.A, est.G, est.C, est.W, R, method="scipy")
     np.testing.assert_allclose(kf.L, L_ref, rtol=1e-5, atol=1e-9 * np.max(np.abs(L_ref)))
     P = linalg.solve_continuous_are(est.A.T, est.C.T, GWG, R)
@@ -219,7 +226,7 @@ def test_force_noise_is_validated_and_enters_like_the_force(qcar: StateSpaceMode
     est = _est(qcar, force_noise_density=50.0)
     np.testing.assert_allclose(est.G[:, -1], est.B[:, 0], rtol=1e-15)
     assert est.W[-1, -1] == pytest.approx(50.0**2 / 2, rel=1e-15)
-    from core.estimation import EstimatorError
+    from core.output_feedback.estimation import EstimatorError
 
     with pytest.raises(EstimatorError, match="force_noise_density"):
         _est(qcar, force_noise_density=-1.0)

@@ -11,9 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.design import design_lqr
-from core.discrete import design_discrete, simulate_sampled
-from core.export import (
+from core.design.methods import design_lqr
+from core.exports.description import (
     DesignDescription,
     ExportError,
     Scenario,
@@ -21,14 +20,15 @@ from core.export import (
     description_from_json,
     design_json,
     engine_metrics,
-    export_design,
     identifier,
 )
-from core.iso8608 import ISO8608Road
-from core.lqg import design_lqg, static_output_feedback
-from core.model import StateSpaceModel
-from core.params import BumpRoad, StepRoad, TimeGrid
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.exports.files import export_design
+from core.models.iso8608 import ISO8608Road
+from core.models.model import StateSpaceModel
+from core.models.params import BumpRoad, StepRoad, TimeGrid
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.output_feedback.discrete import design_discrete, sampled_data_response
+from core.output_feedback.lqg import design_lqg, static_output_feedback
 
 Q_MILD = np.diag([1.0, 1.0, 1.0, 0.1])
 
@@ -99,7 +99,7 @@ def test_python_script_prints_the_engines_metrics(
     seed: int | None,
     tmp_path: Path,
 ) -> None:
-    # reference: core.export.engine_metrics (simulate_batch / the sampled loop); the
+    # reference: core.exports.description.engine_metrics (foh_trajectories / the sampled loop); the
     # script runs python-control's forced_response in a fresh interpreter
     d = _desc(qcar, qdesigns[kind], road, seed)
     (text,) = export_design(d, "python").values()
@@ -107,7 +107,7 @@ def test_python_script_prints_the_engines_metrics(
 
 
 def test_python_script_of_a_half_car_discrete_design(hcar: StateSpaceModel, tmp_path: Path) -> None:
-    # reference: core.export.engine_metrics on the 7-DOF model
+    # reference: core.exports.description.engine_metrics on the 7-DOF model
     lqr = design_lqr(hcar, np.eye(14) * 1e3, 1e-7)
     d = _desc(hcar, design_discrete(hcar, lqr), StepRoad(amplitude_m=0.05), 2, duration=3.0)
     (text,) = export_design(d, "python").values()
@@ -177,7 +177,9 @@ def test_c_export_compiles_and_matches_the_engine(
     car: str, request: pytest.FixtureRequest, tmp_path: Path
 ) -> None:
     # reference: the engine's discrete controller (SampledLaw.run) on the measurements of
-    # the engine's sampled loop (core.discrete.simulate_sampled): the compiled C gives
+    # the engine's sampled loop (core.output_feedback.discrete.sampled_data_response): the
+    # compiled C
+    # gives
     # the same forces within 1e-12; both equal the loop's own forces to rounding
     model: StateSpaceModel = request.getfixturevalue(car)
     if model.n_states == 4:
@@ -186,7 +188,7 @@ def test_c_export_compiles_and_matches_the_engine(
         lqr = design_lqr(model, np.eye(14) * 1e3, 1e-7)
     ctrl = design_discrete(model, lqr)
     road = BumpRoad(height_m=0.05, wavelength_m=7.0, speed_m_s=10.0, start_m=2.0, n_bumps=1)
-    r = simulate_sampled(model, ctrl, road, TimeGrid(duration_s=4.0, dt_s=1e-3), seed=9)
+    r = sampled_data_response(model, ctrl, road, TimeGrid(duration_s=4.0, dt_s=1e-3), seed=9)
     d = _desc(model, ctrl, road, 9, name="ECU front LQG")
     files = export_design(d, "c")
     pre = identifier(d.name)
@@ -207,7 +209,7 @@ def test_c_export_saturates_like_the_engine(
     # reference: SampledLaw.run with the same saturation and anti-windup column Bu
     ctrl = qdesigns["dlqr"]
     road = StepRoad(amplitude_m=0.1)
-    r = simulate_sampled(qcar, ctrl, road, TimeGrid(duration_s=2.0, dt_s=1e-3), seed=1)  # type: ignore[arg-type]
+    r = sampled_data_response(qcar, ctrl, road, TimeGrid(duration_s=2.0, dt_s=1e-3), seed=1)  # type: ignore[arg-type]
     d = _desc(qcar, ctrl, road)
     d = DesignDescription(**{**d.__dict__, "max_force_n": 300.0})
     exe = _compile(export_design(d, "c"), _harness(identifier(d.name)), tmp_path)

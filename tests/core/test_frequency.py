@@ -8,19 +8,20 @@ import control
 import numpy as np
 import pytest
 
-from core.design import closed_loop, design_lqr, design_place, passive
-from core.errors import GainError, ScenarioError
-from core.frequency import frequency_grid, frequency_response, road_input_vector
-from core.model import StateSpaceModel, modes, transfer_function
-from core.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
-from core.vehicles import quarter_car
+from core.base.errors import GainError, ScenarioError
+from core.design.methods import design_lqr, design_place, passive
+from core.models.loop import closed_loop
+from core.models.model import StateSpaceModel, modes, transfer_function
+from core.models.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
+from core.models.vehicles import quarter_car
+from core.studies.frequency import frequency_grid, frequency_response, road_input_vector
 
 OUTPUTS = ("body_position", "body_acceleration", "working_space", "tyre_deflection")
 
 
 def test_passive_body_position_is_eq20(qcar: StateSpaceModel) -> None:
     # reference: paper eq. (20), printed to 4 significant digits, and the exact
-    # transfer_function of core.model (ss2tf of the same model)
+    # transfer_function of core.models.model (ss2tf of the same model)
     fr = frequency_response(qcar)
     s = 2j * np.pi * fr.frequencies_hz
     H = fr.response["passive"][0]
@@ -82,7 +83,7 @@ def test_resonance_peaks_sit_at_the_modes() -> None:
 
 
 def test_modes_are_the_closed_loop_modes(qcar: StateSpaceModel) -> None:
-    # reference: core.model.modes of A - B K
+    # reference: core.models.model.modes of A - B K
     c = design_lqr(qcar, np.diag([1e5, 1e3, 1e4, 10.0]), 1e-8)
     fr = frequency_response(qcar, {"lqr": c})
     ref = modes(qcar, qcar.A - qcar.B_u @ c.K)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import PolePlacementError, UncontrollableError
-from core.fsfb_search import place_for_specs
-from core.modal import ModalPlacer, default_modes, modal_place
-from core.model import StateSpaceModel, modes
-from core.presets import PAPER_SPECS
-from core.spec_check import check_design
+from core.base.errors import PolePlacementError, UncontrollableError
+from core.design.fsfb_search import place_for_specs
+from core.design.modal import ModalPlacer, default_modes, modal_place
+from core.design.spec_check import check_design
+from core.models.model import StateSpaceModel, modes
+from core.models.presets import PAPER_SPECS
 
 
 def _left_alone(model: StateSpaceModel, moved: list[complex], K: np.ndarray) -> float:

@@ -8,21 +8,21 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from core import fused
-from core.batch_lqr import lqr_batch
-from core.comfort import wk_weighted_output
-from core.design import ClosedLoop, stack_closed_loops
-from core.errors import ScenarioError, SimulationError
-from core.evaluation import SETTLING_BAND, _step_metrics
-from core.fused import SimStats, simulate_stats
-from core.ga_config import GAConfig
-from core.ga_eval import problem_for, weights_from_genes
-from core.metrics import rms
-from core.model import StateSpaceModel
-from core.params import StepRoad
-from core.presets import PAPER_BUMP_ROAD
-from core.roads import road_profile
-from core.simulate import discretize_foh, simulate_batch
+from core.base.errors import ScenarioError, SimulationError
+from core.models.loop import ClosedLoop, stack_closed_loops
+from core.models.model import StateSpaceModel
+from core.models.params import StepRoad
+from core.models.presets import PAPER_BUMP_ROAD
+from core.models.roads import road_profile
+from core.numerics.batch_lqr import lqr_batch
+from core.numerics.foh import discretize_foh, foh_trajectories
+from core.numerics.statistics import rms
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import ga_problem, weights_from_genes
+from core.simulation import fused
+from core.simulation.comfort import wk_weighted_output
+from core.simulation.evaluation import SETTLING_BAND, _step_metrics
+from core.simulation.fused import SimStats, fused_statistics
 
 RTOL = 1e-9  # issue 16: the fused and the trajectory paths agree within 1e-9 relative
 
@@ -34,7 +34,7 @@ ROWS = {
 
 def _loops(vehicle: str, model: StateSpaceModel, n: int = 120) -> ClosedLoop:
     """``n`` random stabilising LQR gains (the GA's weights) and the passive suspension."""
-    p = problem_for(GAConfig(vehicle=vehicle))
+    p = ga_problem(GAConfig(vehicle=vehicle))
     genes = np.random.default_rng(16).uniform(p.lo, p.hi, (n, 5))
     Q, R = weights_from_genes(p, genes)
     sol = lqr_batch(model.A, model.B_u, Q, R)
@@ -62,8 +62,8 @@ def _close(a: np.ndarray, b: np.ndarray, scale: np.ndarray, name: str) -> None:
 def test_fused_equals_trajectory_path(
     vehicle: str, road: str, qcar: StateSpaceModel, hcar: StateSpaceModel
 ) -> None:
-    # reference: simulate_batch (itself held to control.forced_response at 1e-9) and the
-    # reductions of core.metrics on its stored trajectories
+    # reference: foh_trajectories (itself held to control.forced_response at 1e-9) and the
+    # reductions of core.numerics.lyapunov on its stored trajectories
     model = qcar if vehicle == "quarter-car" else hcar
     cl = _loops(vehicle, model)
     rows = [model.output_index(r) for r in ROWS[vehicle]]
@@ -71,9 +71,9 @@ def test_fused_equals_trajectory_path(
     w, dt = _grid(vehicle, road, model)
     T = w.shape[0]
     t = np.arange(T) * dt
-    Y = simulate_batch(cl.A, cl.B, C, D, w, dt)
+    Y = foh_trajectories(cl.A, cl.B, C, D, w, dt)
     if road == "step":
-        # the body position settles to its DC value: step metrics as core.response does
+        # the body position settles to its DC value: step metrics as core.simulation.response does
         yf = (D[:, 0] - np.einsum("kn,kn...->k...", C[:, 0], np.linalg.solve(cl.A, cl.B))) @ w[0]
         band = SETTLING_BAND * np.abs(yf)
     else:
@@ -82,7 +82,7 @@ def test_fused_equals_trajectory_path(
         band = SETTLING_BAND * np.max(np.abs(Y[:, 0]), axis=1)
     sgn = np.where(yf < 0, -1.0, 1.0)
     levels = np.stack([0.1 * np.abs(yf), 0.9 * np.abs(yf)], axis=1)
-    st = simulate_stats(
+    st = fused_statistics(
         cl.A, cl.B, C, D, w, dt, step_row=0, center=yf, band=band, levels=levels,
         level_sign=sgn, keep=[1, 0],
     )  # fmt: skip
@@ -126,17 +126,17 @@ def test_fused_equals_trajectory_path(
 def test_wk_rows_equal_wk_weighted_output(
     vehicle: str, road: str, qcar: StateSpaceModel, hcar: StateSpaceModel
 ) -> None:
-    # reference: core.comfort.wk_weighted_output, one candidate at a time
+    # reference: core.simulation.comfort.wk_weighted_output, one candidate at a time
     model = qcar if vehicle == "quarter-car" else hcar
     n = 12
-    p = problem_for(GAConfig(vehicle=vehicle))
+    p = ga_problem(GAConfig(vehicle=vehicle))
     genes = np.random.default_rng(3).uniform(p.lo, p.hi, (n, 5))
     sol = lqr_batch(model.A, model.B_u, *weights_from_genes(p, genes))
     cl = stack_closed_loops(model, sol.K)
     names = ("body_acceleration", "actuator_force")
     rows = [model.output_index(r) for r in names]
     w, dt = _grid(vehicle, road, model)
-    st = simulate_stats(cl.A, cl.B, cl.C[:, rows], cl.D[:, rows], w, dt, wk_rows=[0, 1], keep=[2])
+    st = fused_statistics(cl.A, cl.B, cl.C[:, rows], cl.D[:, rows], w, dt, wk_rows=[0, 1], keep=[2])
     assert st.peak_abs.shape == (n, 4)
     for j, name in enumerate(names):
         ref = np.array([wk_weighted_output(model, sol.K[i], w, dt, output=name) for i in range(n)])
@@ -153,7 +153,7 @@ def test_analytic_first_order_lag() -> None:
     A, B = np.array([[[-1.0]]]), np.array([[[1.0]]])
     C, D = np.array([[[1.0]]]), np.zeros((1, 1, 1))
     dt, T = 1e-3, 10_001
-    st = simulate_stats(
+    st = fused_statistics(
         A, B, C, D, np.ones((T, 1)), dt, step_row=0, center=[1.0], band=[0.02],
         levels=[[0.1, 0.9]],
     )  # fmt: skip
@@ -169,10 +169,11 @@ def test_analytic_first_order_lag() -> None:
 
 
 def test_settling_never_outside_and_still_outside() -> None:
-    # reference: core.metrics.step_metrics' rule: 0 if never outside, inf if outside at the end
+    # reference: core.numerics.lyapunov.step_metrics' rule: 0 if never outside, inf if outside at
+    # the end
     A, B = np.array([[[-1.0]], [[-0.1]]]), np.array([[[1.0]], [[0.1]]])
     C, D = np.ones((2, 1, 1)), np.zeros((2, 1, 1))
-    st = simulate_stats(
+    st = fused_statistics(
         A, B, C, D, np.ones((2001, 1)), 1e-3, step_row=0, center=[1.0, 1.0], band=[5.0, 0.02],
         levels=[[2.0], [0.05]],
     )  # fmt: skip
@@ -185,7 +186,7 @@ def test_settling_never_outside_and_still_outside() -> None:
 
 
 def test_groups_initial_state_and_short_runs(qcar: StateSpaceModel) -> None:
-    # reference: simulate_batch from the same initial state; more candidates than one group,
+    # reference: foh_trajectories from the same initial state; more candidates than one group,
     # and an input whose constant stretches are shorter than the doubling threshold
     cl = _loops("quarter-car", qcar, n=fused._GROUP + 7)
     N = cl.A.shape[0]
@@ -195,22 +196,22 @@ def test_groups_initial_state_and_short_runs(qcar: StateSpaceModel) -> None:
     w = np.where((t > 0.2) & (t < 0.5), 0.1, 0.0)[:, None]
     w[1000:1010] = 0.03  # a 10-sample constant stretch: stepped, not blocked
     w[1500:1600, 0] = np.linspace(0, 0.05, 100)
-    Y = simulate_batch(cl.A, cl.B, cl.C, cl.D, w, 1e-3, x0=x0)
-    st = simulate_stats(cl.A, cl.B, cl.C, cl.D, w, 1e-3, x0=x0)
+    Y = foh_trajectories(cl.A, cl.B, cl.C, cl.D, w, 1e-3, x0=x0)
+    st = fused_statistics(cl.A, cl.B, cl.C, cl.D, w, 1e-3, x0=x0)
     scale = np.max(np.abs(Y), axis=2)
     _close(st.peak_abs, scale, scale, "peak_abs")
     np.testing.assert_allclose(st.rms, rms(Y, 1e-3), rtol=RTOL, atol=0)
 
 
 def test_memory_does_not_grow_with_the_horizon(qcar: StateSpaceModel) -> None:
-    # reference: the trajectories of simulate_batch would need N x p x T doubles
+    # reference: the trajectories of foh_trajectories would need N x p x T doubles
     cl = _loops("quarter-car", qcar, n=40)
     peaks = []
     for horizon in (5.0, 60.0):
         T = round(horizon / 1e-3) + 1
         w = np.ones((T, 1))
         tracemalloc.start()
-        simulate_stats(
+        fused_statistics(
             cl.A, cl.B, cl.C, cl.D, w, 1e-3, step_row=0, center=np.ones(41), band=0.02 * np.ones(41)
         )
         peaks.append(tracemalloc.get_traced_memory()[1])
@@ -222,7 +223,7 @@ def test_memory_does_not_grow_with_the_horizon(qcar: StateSpaceModel) -> None:
 
 
 def test_batched_expm_agrees_with_scipy(qcar: StateSpaceModel, hcar: StateSpaceModel) -> None:
-    # reference: scipy.linalg.expm (through core.simulate.discretize_foh)
+    # reference: scipy.linalg.expm (through core.numerics.foh.discretize_foh)
     for vehicle, model, dt in (("quarter-car", qcar, 1e-3), ("half-car", hcar, 5e-3)):
         cl = _loops(vehicle, model, n=30)
         ours = fused._discretize_foh(cl.A, cl.B, dt)
@@ -238,35 +239,35 @@ def test_bad_input_names_the_field() -> None:
     C, D = np.array([[[1.0]]]), np.zeros((1, 1, 1))
     w = np.ones((100, 1))
     with pytest.raises(ScenarioError, match="shapes disagree"):
-        simulate_stats(A, B, C, np.zeros((1, 2, 1)), w, 1e-3)
+        fused_statistics(A, B, C, np.zeros((1, 2, 1)), w, 1e-3)
     with pytest.raises(ScenarioError, match="non-finite"):
-        simulate_stats(A, B, C, D, np.full((100, 1), np.nan), 1e-3)
+        fused_statistics(A, B, C, D, np.full((100, 1), np.nan), 1e-3)
     with pytest.raises(ScenarioError, match="dt"):
-        simulate_stats(A, B, C, D, w, 0.0)
+        fused_statistics(A, B, C, D, w, 0.0)
     with pytest.raises(ScenarioError, match="wk_rows"):
-        simulate_stats(A, B, C, D, w, 1e-3, wk_rows=[1])
+        fused_statistics(A, B, C, D, w, 1e-3, wk_rows=[1])
     with pytest.raises(ScenarioError, match="keep"):
-        simulate_stats(A, B, C, D, w, 1e-3, keep=[1])
+        fused_statistics(A, B, C, D, w, 1e-3, keep=[1])
     with pytest.raises(ScenarioError, match="step_row"):
-        simulate_stats(A, B, C, D, w, 1e-3, band=[0.1])
+        fused_statistics(A, B, C, D, w, 1e-3, band=[0.1])
     with pytest.raises(ScenarioError, match="center"):
-        simulate_stats(A, B, C, D, w, 1e-3, step_row=0, center=[1.0, 2.0])
+        fused_statistics(A, B, C, D, w, 1e-3, step_row=0, center=[1.0, 2.0])
     with pytest.raises(ScenarioError, match="band"):
-        simulate_stats(A, B, C, D, w, 1e-3, step_row=0, band=[-1.0])
+        fused_statistics(A, B, C, D, w, 1e-3, step_row=0, band=[-1.0])
 
 
 def test_divergence_is_reported() -> None:
-    # reference: simulate_batch raises the same SimulationError
+    # reference: foh_trajectories raises the same SimulationError
     A, B = np.array([[[5.0]]]), np.array([[[1.0]]])
     C, D = np.array([[[1.0]]]), np.zeros((1, 1, 1))
     with pytest.raises(SimulationError, match="diverged"):
-        simulate_stats(A, B, C, D, np.ones((20_001, 1)), 1e-3)
+        fused_statistics(A, B, C, D, np.ones((20_001, 1)), 1e-3)
 
 
 def test_result_type() -> None:
     A, B = np.array([[[-1.0]]]), np.array([[[1.0]]])
     C, D = np.array([[[1.0]]]), np.zeros((1, 1, 1))
-    st = simulate_stats(A, B, C, D, np.ones((11, 1)), 0.1)
+    st = fused_statistics(A, B, C, D, np.ones((11, 1)), 0.1)
     assert isinstance(st, SimStats)
     assert st.settling_time_s is None and st.level_time_s is None and st.trajectories is None
     assert st.argmax.dtype == np.int64 and st.peak_abs.shape == (1, 1)
@@ -277,10 +278,10 @@ def test_result_type() -> None:
 def test_kernel_fused_path_equals_trajectory_path(
     vehicle: str, road: str, qcar: StateSpaceModel, hcar: StateSpaceModel
 ) -> None:
-    # reference: the kernel's own trajectory path (full simulate_batch trajectories reduced by
+    # reference: the kernel's own trajectory path (full foh_trajectories trajectories reduced by
     # reduce_outputs); issue 16 asks every metric to agree within 1e-9 relative on 100+ loops
-    from core.evaluation import evaluate
-    from core.params import TimeGrid
+    from core.models.params import TimeGrid
+    from core.simulation.evaluation import evaluate
 
     model = qcar if vehicle == "quarter-car" else hcar
     cl = _loops(vehicle, model)
@@ -317,8 +318,8 @@ def test_untracked_statistics_leave_the_tracked_ones_unchanged(qcar: StateSpaceM
     args = (cl.A, cl.B, cl.C[:, rows], cl.D[:, rows], w, dt)
     yf = np.full(cl.A.shape[0], 1.0)
     common = {"step_row": 0, "center": yf, "band": 0.02 * yf, "wk_rows": [1]}
-    full = simulate_stats(*args, **common)  # type: ignore[arg-type]
-    part = simulate_stats(*args, indices=False, **common)  # type: ignore[arg-type]
+    full = fused_statistics(*args, **common)  # type: ignore[arg-type]
+    part = fused_statistics(*args, indices=False, **common)  # type: ignore[arg-type]
     for name in ("peak_abs", "max", "min", "sq_integral", "settling_time_s"):
         assert np.array_equal(getattr(part, name), getattr(full, name)), name
     assert (part.argmax == -1).all() and (part.argmin == -1).all()
@@ -335,12 +336,12 @@ def test_a_metric_subset_equals_the_full_evaluation(
     # value it computes is the same: the GA's set, and each metric on its own. 1e-14: a
     # subset simulates fewer output rows, and numpy's batched products of another shape may
     # round the first and last samples one ulp apart (so it did before rows were left untracked)
-    from core.evaluation import evaluate
-    from core.params import TimeGrid
+    from core.models.params import TimeGrid
+    from core.simulation.evaluation import evaluate
 
     model = qcar if vehicle == "quarter-car" else hcar
     cl = _loops(vehicle, model, n=24)
-    p = problem_for(GAConfig(vehicle=vehicle))
+    p = ga_problem(GAConfig(vehicle=vehicle))
     grid = TimeGrid(duration_s=3.0, dt_s=1e-3 if vehicle == "quarter-car" else 5e-3)
     for road in (StepRoad(amplitude_m=0.1), PAPER_BUMP_ROAD):
         every = evaluate(model, cl, road, grid).values
@@ -363,8 +364,8 @@ def test_the_trajectory_path_computes_each_statistic_as_alone(
     # metric alone simulates other rows (without the Wk cascade's states, say), which rounds
     # the trajectories an ulp apart, and an overshoot (peak - 1) / 1 amplifies that 15-fold;
     # a statistic of the wrong signal or row would differ in the first digits
-    from core.evaluation import evaluate
-    from core.params import TimeGrid
+    from core.models.params import TimeGrid
+    from core.simulation.evaluation import evaluate
 
     model = qcar if vehicle == "quarter-car" else hcar
     cl = _loops(vehicle, model, n=6)

@@ -9,37 +9,36 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from core.design import design_lqr, design_place
-from core.ga import GAState, initial_state, next_population, run, step
-from core.ga_config import GAConfig, GAScenario
-from core.ga_eval import (
-    evaluate_genes as evaluate,
-)
-from core.ga_eval import (
-    evaluate_reference,
+from core.design.methods import design_lqr, design_place
+from core.models.params import StepRoad, TimeGrid
+from core.models.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
+from core.models.vehicles import quarter_car
+from core.optimisation.ga.algorithm import GAState, next_population, run_ga, start_ga, step_ga
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import evaluate_genes as evaluate
+from core.optimisation.ga.fitness import (
     fitness_of_gains,
-    problem_for,
+    ga_fitness_reference,
+    ga_problem,
     weights_from_genes,
 )
-from core.params import StepRoad, TimeGrid
-from core.presets import PAPER_FSFB_POLES, PAPER_QUARTER_CAR
-from core.response import simulate
-from core.vehicles import quarter_car
+from core.simulation.response import simulate
+from core.simulation.scenario import GAScenario
 
 SMALL = GAConfig(population=20, generations=6, seed=7)
 
 
 def test_same_seed_same_history() -> None:
-    a = run(SMALL)
-    b = run(SMALL)
+    a = run_ga(SMALL)
+    b = run_ga(SMALL)
     assert [s.to_json() for s in a.history] == [s.to_json() for s in b.history]
     np.testing.assert_array_equal(a.state.population, b.state.population)
-    c = run(SMALL.model_copy(update={"seed": 8}))
+    c = run_ga(SMALL.model_copy(update={"seed": 8}))
     assert c.history[-1].best_genes != a.history[-1].best_genes
 
 
 def test_elitism_never_loses_the_best() -> None:
-    res = run(GAConfig(population=30, generations=15, seed=3))
+    res = run_ga(GAConfig(population=30, generations=15, seed=3))
     best = [s.best_fitness for s in res.history]
     assert all(b2 <= b1 for b1, b2 in itertools.pairwise(best))
     assert len(res.history) == 16 and res.stop_reason == "generations"
@@ -47,7 +46,7 @@ def test_elitism_never_loses_the_best() -> None:
 
 def test_operators_partition_the_population() -> None:
     cfg = GAConfig(population=100, seed=11)
-    s0, _ = initial_state(cfg)
+    s0, _ = start_ga(cfg)
     rng = np.random.default_rng(5)
     off = next_population(cfg, s0.population, s0.fitness, rng)
     ne, nc = cfg.n_elite, cfg.n_children
@@ -77,7 +76,7 @@ def test_genes_stay_in_bounds() -> None:
         gene_lower=(1, 2, 3, 4, 5),
         gene_upper=(6, 7, 8, 9, 10),
     )
-    res = run(cfg)
+    res = run_ga(cfg)
     pop = res.state.population
     assert np.all(pop >= np.array(cfg.gene_lower)) and np.all(pop <= np.array(cfg.gene_upper))
 
@@ -86,7 +85,7 @@ def test_fitness_of_one_chromosome_by_hand() -> None:
     # reference: eqs. (18)-(19) term by term, each from the single-design path
     # (design_lqr + simulate), which shares no code with the batched evaluator
     cfg = GAConfig()
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.array([[10.0, 2.0, 5.0, 0.5, 20.0]])
     ev = evaluate(p, genes)
     Q, R = weights_from_genes(p, genes)
@@ -110,7 +109,7 @@ def test_fitness_of_one_chromosome_by_hand() -> None:
 
 def test_unstable_or_failed_candidates_get_the_finite_penalty() -> None:
     cfg = GAConfig()
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     unstable = -np.array([[[1e6, 0.0, 0.0, 0.0]]])  # positive feedback on body position
     ev = fitness_of_gains(p, unstable)
     assert not ev.ok[0]
@@ -120,7 +119,7 @@ def test_unstable_or_failed_candidates_get_the_finite_penalty() -> None:
 
 
 def test_fsfb_scores_on_the_same_scale() -> None:
-    p = problem_for(GAConfig())
+    p = ga_problem(GAConfig())
     m = quarter_car(PAPER_QUARTER_CAR)
     ev = fitness_of_gains(p, design_place(m, PAPER_FSFB_POLES).K[None])
     assert ev.ok[0]
@@ -129,22 +128,22 @@ def test_fsfb_scores_on_the_same_scale() -> None:
 
 def test_resume_from_saved_state_is_bit_identical() -> None:
     cfg = GAConfig(population=30, generations=8, seed=5)
-    full = run(cfg)
-    s, _ = initial_state(cfg)
+    full = run_ga(cfg)
+    s, _ = start_ga(cfg)
     for _ in range(3):
-        s, _ = step(s, cfg)
+        s, _ = step_ga(s, cfg)
     saved = json.loads(json.dumps(s.to_json()))  # through JSON, as the store keeps it
-    resumed = run(cfg, state=GAState.from_json(saved))
+    resumed = run_ga(cfg, state=GAState.from_json(saved))
     np.testing.assert_array_equal(resumed.state.population, full.state.population)
     np.testing.assert_array_equal(resumed.state.fitness, full.state.fitness)
     assert [h.to_json() for h in resumed.history] == [h.to_json() for h in full.history[4:]]
 
 
 def test_stall_and_cancel() -> None:
-    res = run(GAConfig(population=10, generations=200, seed=1, stall_generations=3))
+    res = run_ga(GAConfig(population=10, generations=200, seed=1, stall_generations=3))
     assert res.stop_reason == "stall" and res.state.generation < 200
     calls = []
-    res = run(
+    res = run_ga(
         GAConfig(population=10, generations=50),
         should_stop=lambda: len(calls) > 0,
         on_generation=calls.append,
@@ -159,12 +158,12 @@ def test_batched_equals_python_control_reference(vehicle: str) -> None:
         None if vehicle == "quarter-car" else GAScenario(kind="bumps", duration_s=12, dt_s=5e-3)
     )
     cfg = GAConfig(vehicle=vehicle, scenario=scenario)
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.random.default_rng(4).uniform(
         np.array(cfg.gene_lower), np.array(cfg.gene_upper), (6, 5)
     )
     ev = evaluate(p, genes)
-    ref = evaluate_reference(p, genes)
+    ref = ga_fitness_reference(p, genes)
     assert ev.ok.all() and ref.ok.all()
     np.testing.assert_allclose(ev.K, ref.K, rtol=1e-9, atol=1e-9 * np.abs(ref.K).max())
     np.testing.assert_allclose(ev.fitness, ref.fitness, rtol=1e-9, err_msg="fitness")
@@ -180,13 +179,13 @@ def test_batched_equals_python_control_reference(vehicle: str) -> None:
 
 def test_paper_ga_meets_the_specs_and_beats_fsfb() -> None:
     # reference: issue 3 "Results"; FSFB from the paper's poles, scored identically
-    res = run(GAConfig(seed=0))
+    res = run_ga(GAConfig(seed=0))
     best = res.best.best_metrics
     m = quarter_car(PAPER_QUARTER_CAR)
-    fsfb = fitness_of_gains(problem_for(GAConfig()), design_place(m, PAPER_FSFB_POLES).K[None])
+    fsfb = fitness_of_gains(ga_problem(GAConfig()), design_place(m, PAPER_FSFB_POLES).K[None])
     assert all(c["holds"] for c in res.best.constraints)
     # the paper's specs in the paper's (MATLAB stepinfo) sense: relative to the final value
-    Q, R = weights_from_genes(problem_for(GAConfig()), np.array([res.best.best_genes]))
+    Q, R = weights_from_genes(ga_problem(GAConfig()), np.array([res.best.best_genes]))
     grid = TimeGrid(duration_s=5.0, dt_s=1e-3)
     r = simulate(m, design_lqr(m, Q[0], R[0]), StepRoad(amplitude_m=1.0), grid)
     mp, ts = (
@@ -223,19 +222,19 @@ def test_shares_and_bounds_are_read_as_given() -> None:
     assert few.n_elite == 2  # crossover needs two distinct elites
     swapped = GAConfig(gene_lower=(0, 5, 0, 0, 1), gene_upper=(1, 1, 1, 1, 1))
     assert swapped.gene_bounds == ((0, 1, 0, 0, 1), (1, 5, 1, 1, 1))
-    res = run(swapped.model_copy(update={"population": 10, "generations": 2}))
+    res = run_ga(swapped.model_copy(update={"population": 10, "generations": 2}))
     assert np.all(res.state.population[:, 1] >= 1) and np.all(res.state.population[:, 1] <= 5)
 
 
 def test_comfort_constraint_on_the_wk_weighted_rms() -> None:
-    # reference: core.comfort.wk_weighted_output (vehicle and Wk filter simulated as one
+    # reference: core.simulation.comfort.wk_weighted_output (vehicle and Wk filter simulated as one
     # system, tested against the ISO check values) on the single-design path's gain
-    from core.comfort import weighted_rms, wk_weighted_output
-    from core.ga_config import ConstraintSettings
-    from core.roads import road_profile
+    from core.models.roads import road_profile
+    from core.optimisation.ga.config import ConstraintSettings
+    from core.simulation.comfort import weighted_rms, wk_weighted_output
 
     cfg = GAConfig(constraints=ConstraintSettings(comfort_measure="wk_rms"))
-    p = problem_for(cfg)
+    p = ga_problem(cfg)
     genes = np.array([[10.0, 2.0, 5.0, 0.5, 20.0]])
     ev = evaluate(p, genes)
     Q, R = weights_from_genes(p, genes)
@@ -245,5 +244,5 @@ def test_comfort_constraint_on_the_wk_weighted_rms() -> None:
     a_w = wk_weighted_output(m, c.K, road_profile(StepRoad(amplitude_m=1.0), t, (0.0,)), 1e-3)
     measured = ev.F[0, 0] + cfg.constraints.rms_accel_limit_m_s2
     assert measured == pytest.approx(weighted_rms(a_w, 1e-3) * 0.03, rel=1e-9)
-    plain = evaluate(problem_for(GAConfig()), genes).F[0, 0] + 0.315
+    plain = evaluate(ga_problem(GAConfig()), genes).F[0, 0] + 0.315
     assert measured < plain  # Wk attenuates the wheel-hop and impulse content

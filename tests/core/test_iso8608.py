@@ -10,7 +10,7 @@ import pytest
 from pydantic import ValidationError
 from scipy import signal
 
-from core.iso8608 import (
+from core.models.iso8608 import (
     MAX_HARMONICS,
     ROAD_CLASSES,
     ISO8608Road,
@@ -22,7 +22,7 @@ from core.iso8608 import (
     road_duration_s,
     synthesize,
 )
-from core.model import StateSpaceModel
+from core.models.model import StateSpaceModel
 
 
 def test_class_values() -> None:

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from core.design import closed_loop, design_lqr
-from core.lqg import design_lqg, output_feedback_loop, static_output_feedback
-from core.model import StateSpaceModel
-from core.params import HalfCosineBump, StepRoad
-from core.roads import road_profile
-from core.sensors import full_state_sensors
-from core.simulate import simulate_batch
+from core.design.methods import design_lqr
+from core.models.loop import closed_loop
+from core.models.model import StateSpaceModel
+from core.models.params import HalfCosineBump, StepRoad
+from core.models.roads import road_profile
+from core.models.sensors import full_state_sensors
+from core.numerics.foh import foh_trajectories
+from core.output_feedback.lqg import design_lqg, output_feedback_loop, static_output_feedback
 
 #: A quarter-car LQR (skyhook-heavy weights) and a mild one (about 20 % overshoot).
 Q_STIFF = np.diag([1e5, 1e3, 1e4, 10.0])
@@ -50,10 +51,10 @@ def _lqg_vs_lqr(model: StateSpaceModel, K: np.ndarray, density: float, road: obj
     w = road_profile(road, t, model.axle_positions_m)  # type: ignore[arg-type]
     p = c.measurement.n_sensors
     u = np.hstack([w, np.zeros((t.size, p))])
-    Y = simulate_batch(loop.A[None], loop.B[None], loop.C[None], loop.D[None], u, dt)[0]
+    Y = foh_trajectories(loop.A[None], loop.B[None], loop.C[None], loop.D[None], u, dt)[0]
     Y = Y[loop.blocks["outputs"]]
     cl = closed_loop(model, K)
-    Y0 = simulate_batch(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, dt)[0]
+    Y0 = foh_trajectories(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, dt)[0]
     # the first sample of a road step is excluded: a strictly proper controller
     # cannot answer at t = 0 what u = -K x does (the step's impulse through C1)
     s = slice(1, None)
@@ -61,7 +62,7 @@ def _lqg_vs_lqr(model: StateSpaceModel, K: np.ndarray, density: float, road: obj
 
 
 def test_lqg_with_every_state_measured_tends_to_the_lqr(qcar: StateSpaceModel) -> None:
-    # reference: LQR (core.design.closed_loop): with every state measured the Kalman
+    # reference: LQR (core.models.loop.closed_loop): with every state measured the Kalman
     # filter's gain grows as V^-1/2 and the LQG loop tends to u = -K x; the error
     # falls as sqrt(V) (a decade per two decades of V), here on a half-cosine bump
     K = design_lqr(qcar, Q_STIFF, 1e-8).K
@@ -78,7 +79,8 @@ def test_lqg_with_every_state_measured_tends_to_the_lqr(qcar: StateSpaceModel) -
 
 
 def test_lqg_feeds_k_on_the_height_above_the_road(qcar: StateSpaceModel) -> None:
-    # reference: core.estimation frame analysis: with accelerometers and a deflection
+    # reference: core.output_feedback.estimation frame analysis: with accelerometers and a
+    # deflection
     # sensor the LQG's K entry on Z2 acts on Z2 - w, so on a road step the body returns
     # to its height over the road (DC gain 1), while u = -K x on absolute Z2 does not
     lqr = design_lqr(qcar, Q_MILD, 1e-8)
@@ -105,7 +107,7 @@ def test_static_output_feedback_with_every_state_is_the_lqr(qcar: StateSpaceMode
 
 def test_static_output_feedback_leaves_out_the_axle_accelerometer(qcar: StateSpaceModel) -> None:
     # reference: a static gain on a sensor with road-velocity feedthrough would pass
-    # the white road velocity straight to the force (core.lqg module docstring)
+    # the white road velocity straight to the force (core.output_feedback.lqg module docstring)
     lqr = design_lqr(qcar, Q_STIFF, 1e-8)
     s = static_output_feedback(qcar, lqr)
     assert s.F is not None

@@ -10,10 +10,11 @@ import control
 import numpy as np
 import pytest
 
-from core.design import design_lqr
-from core.discrete import design_discrete
-from core.lqg import design_lqg, static_output_feedback
-from core.margins import (
+from core.design.methods import design_lqr
+from core.models.model import StateSpaceModel
+from core.output_feedback.discrete import design_discrete
+from core.output_feedback.lqg import design_lqg, static_output_feedback
+from core.output_feedback.margins import (
     LoopTransfer,
     continuous_loop,
     discrete_loop_transfer,
@@ -21,7 +22,6 @@ from core.margins import (
     loop_margins,
     state_feedback_loop,
 )
-from core.model import StateSpaceModel
 
 Q_STIFF = np.diag([1e5, 1e3, 1e4, 10.0])
 

@@ -1,18 +1,24 @@
-"""The LRU map, model fingerprints, and the spec check's kept rows (core.memo and its users)."""
+"""The LRU map, model fingerprints, and the spec check's kept rows (core.base.memo and its
+users)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from core import spec_check
-from core.batch_lqr import lqr_batch
-from core.ga_config import GAConfig
-from core.ga_eval import evaluate_genes, fitness_of_gains, problem_for, weights_from_genes
-from core.memo import LRU, digest
-from core.model import StateSpaceModel
-from core.presets import PAPER_QUARTER_CAR, PAPER_SPECS
-from core.vehicles import quarter_car
+from core.base.memo import LRU, digest
+from core.design import spec_check
+from core.models.model import StateSpaceModel
+from core.models.presets import PAPER_QUARTER_CAR, PAPER_SPECS
+from core.models.vehicles import quarter_car
+from core.numerics.batch_lqr import lqr_batch
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import (
+    evaluate_genes,
+    fitness_of_gains,
+    ga_problem,
+    weights_from_genes,
+)
 
 
 def test_lru_keeps_the_most_recent_and_computes_once() -> None:
@@ -77,7 +83,7 @@ def test_spec_check_kept_rows_equal_fresh_ones_and_follow_the_specs(qcar: StateS
 
 def test_given_poles_give_the_same_fitness() -> None:
     # evaluate(poles=...) (the batched LQR's) against poles computed by evaluate itself
-    p = problem_for(GAConfig())
+    p = ga_problem(GAConfig())
     genes = np.random.default_rng(2).uniform(p.lo, p.hi, (40, 5))
     with_lqr_poles = evaluate_genes(p, genes)
     Q, R = weights_from_genes(p, genes)
@@ -95,7 +101,8 @@ def test_a_response_on_the_step_scenario_is_the_verdict_s_step_row(
     # lends it its own metrics, so one scenario fewer is simulated and the verdict reads
     # the numbers of the answer's table
     from core import engine
-    from core.presets import PAPER_BUMP_ROAD
+    from core.models.presets import PAPER_BUMP_ROAD
+    from core.simulation.scenario import ScenarioSpec
 
     calls: list[str] = []
     real = spec_check.evaluate
@@ -123,6 +130,6 @@ def test_a_response_on_the_step_scenario_is_the_verdict_s_step_row(
     spec_check._ROWS.clear()
     calls.clear()
     engine.run_simulation(
-        engine.SimulationSpec(scenario=engine.ScenarioSpec(road=PAPER_BUMP_ROAD.model_dump()))
+        engine.SimulationSpec(scenario=ScenarioSpec(road=PAPER_BUMP_ROAD.model_dump()))
     )
     assert len(calls) == 2

@@ -5,17 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.design import closed_loop, passive
-from core.model import (
+from core.design.methods import passive
+from core.models.loop import closed_loop
+from core.models.model import (
     StateSpaceModel,
     controllability,
     modes,
     observability,
     transfer_function,
 )
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.simulate import simulate_batch
-from core.vehicles import half_car, quarter_car
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.vehicles import half_car, quarter_car
+from core.numerics.foh import foh_trajectories
 
 
 def _sig(x: float, digits: int = 4) -> float:
@@ -71,7 +72,7 @@ def test_uncontrollable_plant_is_detected() -> None:
     A[:4, :4] = q.A
     A[4:, 4:] = [[0.0, 1.0], [-4.0, -0.4]]
     B = np.vstack([q.B_u, np.zeros((2, 1))])
-    from core.model import _report
+    from core.models.model import _report
 
     rep = _report(A, B, 1e-9)
     assert rep.rank == 4
@@ -85,7 +86,7 @@ def test_half_car_at_rest_stays_at_rest(hcar: StateSpaceModel) -> None:
     # reference: analytic (zero input, zero state)
     cl = closed_loop(hcar, passive(hcar).K)
     w = np.zeros((2001, 3))
-    Y = simulate_batch(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, 1e-3)
+    Y = foh_trajectories(cl.A[None], cl.B[None], cl.C[None], cl.D[None], w, 1e-3)
     assert np.all(Y == 0.0)
 
 
@@ -100,7 +101,7 @@ def test_half_car_undamped_energy_is_conserved() -> None:
     x0 = np.zeros(n)
     x0[:7] = [0.05, 0.01, 0.02, -0.01, 0.03, 0.0, -0.02]  # displacements [m, rad]
     x0[7:] = [0.1, 0.0, 0.0, 0.2, -0.3, 0.1, 0.0]  # velocities
-    X = simulate_batch(
+    X = foh_trajectories(
         m.A[None],
         np.zeros((1, n, 1)),
         np.eye(n)[None],

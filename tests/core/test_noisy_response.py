@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.design import design_lqr
-from core.iso8608 import ISO8608Road
-from core.lqg import OutputFeedback, design_lqg
-from core.model import StateSpaceModel
-from core.noisy_response import noise_samples, simulate_output_feedback
-from core.params import BumpRoad, HalfCosineBump, StepRoad, TimeGrid
+from core.design.methods import design_lqr
+from core.models.iso8608 import ISO8608Road
+from core.models.model import StateSpaceModel
+from core.models.params import BumpRoad, HalfCosineBump, StepRoad, TimeGrid
+from core.output_feedback.lqg import OutputFeedback, design_lqg
+from core.output_feedback.noisy_response import noise_samples, noisy_output_feedback_response
 
 ROADS = [
     StepRoad(amplitude_m=0.1),
@@ -34,8 +34,8 @@ def test_every_road_with_noise(car: str, road: object, request: pytest.FixtureRe
     model: StateSpaceModel = request.getfixturevalue(car)
     c = _lqg(model)
     grid = TimeGrid(duration_s=5.0, dt_s=1e-3)
-    r = simulate_output_feedback(model, c, road, grid, seed=3)  # type: ignore[arg-type]
-    r0 = simulate_output_feedback(model, c, road, grid, seed=None)  # type: ignore[arg-type]
+    r = noisy_output_feedback_response(model, c, road, grid, seed=3)  # type: ignore[arg-type]
+    r0 = noisy_output_feedback_response(model, c, road, grid, seed=None)  # type: ignore[arg-type]
     assert r.metrics["stable"]
     f, f0 = r.outputs["actuator_force"], r0.outputs["actuator_force"]
     assert np.all(np.isfinite(f))
@@ -46,12 +46,12 @@ def test_every_road_with_noise(car: str, road: object, request: pytest.FixtureRe
 
 def test_same_seed_same_run_and_noise_statistics(qcar: StateSpaceModel) -> None:
     # reference: numpy.random.default_rng(seed): a seed fixes the sequence; the samples
-    # have variance V / dt with V = rho^2 / 2 (core.sensors convention)
+    # have variance V / dt with V = rho^2 / 2 (core.models.sensors convention)
     c = _lqg(qcar)
     grid = TimeGrid(duration_s=2.0, dt_s=1e-3)
-    a = simulate_output_feedback(qcar, c, ROADS[0], grid, seed=11)
-    b = simulate_output_feedback(qcar, c, ROADS[0], grid, seed=11)
-    d = simulate_output_feedback(qcar, c, ROADS[0], grid, seed=12)
+    a = noisy_output_feedback_response(qcar, c, ROADS[0], grid, seed=11)
+    b = noisy_output_feedback_response(qcar, c, ROADS[0], grid, seed=11)
+    d = noisy_output_feedback_response(qcar, c, ROADS[0], grid, seed=12)
     np.testing.assert_array_equal(a.outputs["actuator_force"], b.outputs["actuator_force"])
     assert not np.array_equal(a.outputs["actuator_force"], d.outputs["actuator_force"])
     V = c.measurement.V
@@ -64,7 +64,9 @@ def test_estimate_tracks_the_relative_state(qcar: StateSpaceModel) -> None:
     # reference: the true relative state x - Pi w; with the default sensors the
     # estimation error of the working space stays far below its motion
     c = _lqg(qcar)
-    r = simulate_output_feedback(qcar, c, ROADS[2], TimeGrid(duration_s=5.0, dt_s=1e-3), seed=1)
+    r = noisy_output_feedback_response(
+        qcar, c, ROADS[2], TimeGrid(duration_s=5.0, dt_s=1e-3), seed=1
+    )
     err = r.estimates["Z2-Z1"] - r.relative_states["Z2-Z1"]
     assert np.max(np.abs(err)) < 0.05 * np.max(np.abs(r.relative_states["Z2-Z1"]))
     # the axle accelerometer's measurement includes its road-velocity term

@@ -15,23 +15,23 @@ from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from core.nsga2 import (
+from core.optimisation.nsga2.algorithm import (
     Archive,
-    GenerationSummary,
     NSGA2Config,
+    NSGA2GenerationSummary,
     NSGA2State,
     ProblemOutputError,
     StateError,
     VariableBoundsError,
     VariableSpace,
     hypervolume,
-    initial_state,
     reference_point,
-    run,
-    step,
+    run_nsga2,
+    start_nsga2,
+    step_nsga2,
     update_archive,
 )
-from core.nsga2_space import decode_floats, encode_floats
+from core.optimisation.nsga2.space import decode_floats, encode_floats
 
 Array = npt.NDArray[np.float64]
 
@@ -112,7 +112,7 @@ def test_zdt_hypervolume_within_2pct_of_pymoo(name: str) -> None:
     p = get_problem(name)
     ours, theirs = [], []
     for seed in range(5):
-        res = run(Pymoo(p), NSGA2Config(population=100, generations=99, seed=seed))
+        res = run_nsga2(Pymoo(p), NSGA2Config(population=100, generations=99, seed=seed))
         front = res.state.F[res.state.rank == 0]
         ours.append(hypervolume(front, ZDT_REF))
         ref = minimize(p, NSGA2(pop_size=100), ("n_gen", 100), seed=seed)
@@ -129,7 +129,7 @@ def test_same_seed_is_pymoo_nsga2_bit_for_bit(name: str, seed: int) -> None:
     # with that seed is reproduced exactly, unconstrained (ZDT1) and with
     # constraint domination (BNH, two inequality constraints).
     p = get_problem(name)
-    res = run(Pymoo(p), NSGA2Config(population=40, generations=15, seed=seed))
+    res = run_nsga2(Pymoo(p), NSGA2Config(population=40, generations=15, seed=seed))
     ref = minimize(p, NSGA2(pop_size=40), ("n_gen", 16), seed=seed)
     np.testing.assert_array_equal(res.state.Z, ref.pop.get("X"))
     np.testing.assert_array_equal(res.state.F, ref.pop.get("F"))
@@ -148,11 +148,11 @@ def test_same_seed_is_pymoo_nsga2_bit_for_bit(name: str, seed: int) -> None:
 def test_same_seed_same_front_and_other_seed_differs() -> None:
     prob = Pymoo(get_problem("zdt2"))
     cfg = NSGA2Config(population=30, generations=10, seed=11)
-    a, b = run(prob, cfg), run(prob, cfg)
+    a, b = run_nsga2(prob, cfg), run_nsga2(prob, cfg)
     assert [s.to_json() for s in a.history] == [s.to_json() for s in b.history]
     np.testing.assert_array_equal(a.state.X, b.state.X)
     np.testing.assert_array_equal(a.state.archive.F, b.state.archive.F)
-    c = run(prob, cfg.model_copy(update={"seed": 12}))
+    c = run_nsga2(prob, cfg.model_copy(update={"seed": 12}))
     assert not np.array_equal(a.state.X, c.state.X)
 
 
@@ -160,10 +160,10 @@ def test_same_seed_same_front_and_other_seed_differs() -> None:
 def test_resume_through_json_is_bit_for_bit(k: int) -> None:
     prob = Pymoo(get_problem("zdt1"))
     cfg = NSGA2Config(population=40, generations=20, seed=2)
-    straight = run(prob, cfg)
-    first = run(prob, cfg.model_copy(update={"generations": k}))
+    straight = run_nsga2(prob, cfg)
+    first = run_nsga2(prob, cfg.model_copy(update={"generations": k}))
     assert first.state.generation == k
-    resumed = run(prob, cfg, state=_roundtrip(first.state))
+    resumed = run_nsga2(prob, cfg, state=_roundtrip(first.state))
     a, b = straight.state, resumed.state
     for name in ("Z", "X", "F", "G", "cv", "rank", "crowding", "eval_id", "born"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -177,10 +177,10 @@ def test_resume_through_json_is_bit_for_bit(k: int) -> None:
 def test_step_is_pure() -> None:
     prob = Pymoo(get_problem("zdt1"))
     cfg = NSGA2Config(population=20, seed=4)
-    s0, _ = initial_state(prob, cfg)
+    s0, _ = start_nsga2(prob, cfg)
     before = json.dumps(s0.to_json())
-    s1, _ = step(s0, prob, cfg)
-    s1b, _ = step(s0, prob, cfg)
+    s1, _ = step_nsga2(s0, prob, cfg)
+    s1b, _ = step_nsga2(s0, prob, cfg)
     assert json.dumps(s0.to_json()) == before
     assert json.dumps(s1.to_json()) == json.dumps(s1b.to_json())
 
@@ -191,7 +191,7 @@ def test_step_is_pure() -> None:
 def test_archive_is_the_front_of_everything_evaluated_and_hv_never_decreases() -> None:
     rec = Recorder(Box(1.0))
     cfg = NSGA2Config(population=24, generations=25, seed=9)
-    state, _ = initial_state(rec, cfg)
+    state, _ = start_nsga2(rec, cfg)
     for _ in range(cfg.generations + 1):
         F, G = np.concatenate(rec.F), np.concatenate(rec.G)
         feasible = np.all(G <= 0, axis=1)
@@ -199,7 +199,7 @@ def test_archive_is_the_front_of_everything_evaluated_and_hv_never_decreases() -
         np.testing.assert_array_equal(np.unique(state.archive.F, axis=0), _front(F[feasible]))
         assert len(np.unique(state.archive.F, axis=0)) == len(state.archive)
         prev = state
-        state, summ = step(state, rec, cfg)
+        state, summ = step_nsga2(state, rec, cfg)
         # every old archive point is weakly dominated by a new one: the
         # dominated region only grows
         A, B = prev.archive.F, state.archive.F
@@ -213,7 +213,7 @@ def test_archive_is_the_front_of_everything_evaluated_and_hv_never_decreases() -
 
 
 def test_zdt1_archive_hypervolume_never_decreases() -> None:
-    res = run(Pymoo(get_problem("zdt1")), NSGA2Config(population=50, generations=40, seed=1))
+    res = run_nsga2(Pymoo(get_problem("zdt1")), NSGA2Config(population=50, generations=40, seed=1))
     hv = res.state.hv_history
     assert all(h2 >= h1 for h1, h2 in itertools.pairwise(hv))
     assert [s.hypervolume for s in res.history] == hv
@@ -223,7 +223,7 @@ def test_zdt1_archive_hypervolume_never_decreases() -> None:
 
 def test_archive_replayed_from_summaries() -> None:
     # the dashboard can keep the archive from the per-generation deltas alone
-    res = run(Pymoo(get_problem("zdt2")), NSGA2Config(population=20, generations=8, seed=3))
+    res = run_nsga2(Pymoo(get_problem("zdt2")), NSGA2Config(population=20, generations=8, seed=3))
     live: dict[int, list[float]] = {}
     for s in res.history:
         d = json.loads(json.dumps(s.to_json(), allow_nan=False))
@@ -260,7 +260,7 @@ def test_reference_point_rule_and_user_reference() -> None:
     # automatic: fixed from generation 0's archive, nadir + 10 % of the span
     prob = Pymoo(get_problem("zdt1"))
     cfg = NSGA2Config(population=30, generations=5, seed=0)
-    res = run(prob, cfg)
+    res = run_nsga2(prob, cfg)
     s0 = res.history[0]
     F0 = np.array(s0.archive_added.F)
     np.testing.assert_array_equal(res.state.ref_point, reference_point(F0, 0.1))
@@ -273,7 +273,7 @@ def test_reference_point_rule_and_user_reference() -> None:
         res.history[-1].hypervolume / box, rel=1e-15
     )
     # user-given: used as is; points outside the box stay archived but add nothing
-    user = run(prob, cfg.model_copy(update={"ref_point": (0.5, 3.0)}))
+    user = run_nsga2(prob, cfg.model_copy(update={"ref_point": (0.5, 3.0)}))
     assert user.state.ref_point is not None
     assert user.state.ref_point.tolist() == [0.5, 3.0]
     arch = user.state.archive.F
@@ -296,7 +296,7 @@ def test_hypervolume_matches_analytic_staircase() -> None:
 
 
 def test_constraint_domination_finds_the_analytic_front() -> None:
-    res = run(Box(1.0), NSGA2Config(population=40, generations=60, seed=1))
+    res = run_nsga2(Box(1.0), NSGA2Config(population=40, generations=60, seed=1))
     st = res.state
     front = st.F[st.rank == 0]
     assert st.feasible[st.rank == 0].all()
@@ -313,7 +313,7 @@ def test_constraint_domination_finds_the_analytic_front() -> None:
 
 
 def test_infeasible_members_rank_after_feasible_by_violation() -> None:
-    st, _ = initial_state(Box(1.5), NSGA2Config(population=60, seed=2))
+    st, _ = start_nsga2(Box(1.5), NSGA2Config(population=60, seed=2))
     feas = st.feasible
     assert 0 < feas.sum() < len(feas)
     assert st.rank[~feas].min() == st.rank[feas].max() + 1
@@ -331,7 +331,7 @@ def test_infeasible_members_rank_after_feasible_by_violation() -> None:
 def test_no_feasible_point_yet_means_no_reference_and_zero_hypervolume() -> None:
     # x1 + x2 >= 1.9 on [0, 1]^2: 0.5 % of the square is feasible
     cfg = NSGA2Config(population=20, generations=30, seed=2)  # seed 2: none feasible at first
-    res = run(Box(1.9), cfg)
+    res = run_nsga2(Box(1.9), cfg)
     s0 = res.history[0]
     assert s0.n_feasible == 0 and s0.archive_size == 0
     assert s0.hypervolume == 0.0 and s0.ref_point is None and s0.hypervolume_normalised is None
@@ -360,21 +360,21 @@ class WithNonFinite:
 
 def test_non_finite_objectives_are_infeasible_and_round_trip() -> None:
     cfg = NSGA2Config(population=30, generations=4, seed=5)
-    first = run(WithNonFinite(), cfg.model_copy(update={"generations": 2}))
+    first = run_nsga2(WithNonFinite(), cfg.model_copy(update={"generations": 2}))
     st = first.state
     d = st.to_json()
     text = json.dumps(d, allow_nan=False)  # strict JSON: no Infinity/NaN literals
     assert '"inf"' in text
     back = _roundtrip(st)
     bad = ~np.all(np.isfinite(st.F), axis=1)
-    s0, _ = initial_state(WithNonFinite(), cfg)
+    s0, _ = start_nsga2(WithNonFinite(), cfg)
     assert (~np.all(np.isfinite(s0.F), axis=1)).any()  # the initial population has some
     assert np.all(np.isinf(st.cv[bad]))
     assert np.all(np.isfinite(st.archive.F))
     np.testing.assert_array_equal(back.F, st.F)  # NaN == NaN positions, inf kept
     np.testing.assert_array_equal(back.crowding, st.crowding)
-    straight = run(WithNonFinite(), cfg)
-    resumed = run(WithNonFinite(), cfg, state=back)
+    straight = run_nsga2(WithNonFinite(), cfg)
+    resumed = run_nsga2(WithNonFinite(), cfg, state=back)
     np.testing.assert_array_equal(straight.state.X, resumed.state.X)
 
 
@@ -430,7 +430,7 @@ class LogProblem:
 def test_log_scaled_run_searches_decades_and_resumes() -> None:
     p = LogProblem()
     cfg = NSGA2Config(population=100, generations=20, seed=3, log=(True,), var_names=("q1",))
-    res = run(p, cfg)
+    res = run_nsga2(p, cfg)
     x0 = p.seen[0][:, 0]
     # uniform in log10 over [-3, 3]: half the initial points below 1 (binomial sd 0.05);
     # uniform in x would put 0.1 % there
@@ -443,15 +443,13 @@ def test_log_scaled_run_searches_decades_and_resumes() -> None:
     front = st.X[st.rank == 0, 0]
     assert front.min() >= 0.1 * (1 - 1e-9) - 1e-3 and front.max() <= 10.0 * 1.1
     assert front.min() < 0.2 and front.max() > 5.0  # spread over the two decades
-    half = run(LogProblem(), cfg.model_copy(update={"generations": 9}))
-    resumed = run(LogProblem(), cfg, state=_roundtrip(half.state))
+    half = run_nsga2(LogProblem(), cfg.model_copy(update={"generations": 9}))
+    resumed = run_nsga2(LogProblem(), cfg, state=_roundtrip(half.state))
     np.testing.assert_array_equal(resumed.state.X, st.X)
     with pytest.raises(StateError, match="log"):
-        step(half.state, LogProblem(), cfg.model_copy(update={"log": (False,)}))
+        step_nsga2(half.state, LogProblem(), cfg.model_copy(update={"log": (False,)}))
     with pytest.raises(VariableBoundsError, match="'q1'"):
-        initial_state(
-            Box(), cfg.model_copy(update={"log": (True, True), "var_names": ("q1", "r1")})
-        )
+        start_nsga2(Box(), cfg.model_copy(update={"log": (True, True), "var_names": ("q1", "r1")}))
 
 
 # --------------------------------------------------------------------------- JSON and errors
@@ -467,10 +465,10 @@ def test_floats_round_trip_exactly_through_json() -> None:
 
 
 def test_summary_json_round_trip() -> None:
-    res = run(Box(1.0), NSGA2Config(population=16, generations=3, seed=8))
+    res = run_nsga2(Box(1.0), NSGA2Config(population=16, generations=3, seed=8))
     for s in res.history:
         d = json.loads(json.dumps(s.to_json(), allow_nan=False))
-        back = GenerationSummary.from_json(d)
+        back = NSGA2GenerationSummary.from_json(d)
         assert back.to_json() == s.to_json()
         assert set(d) >= {"generation", "evaluations", "front", "hypervolume", "n_feasible"}
         assert d["front"]["feasible"] == [c == 0 for c in d["front"]["cv"]]
@@ -486,12 +484,12 @@ class WrongShape(Box):
 def test_bad_problem_output_and_mismatched_state_raise() -> None:
     cfg = NSGA2Config(population=10, seed=0)
     with pytest.raises(ProblemOutputError, match=r"F of shape \(10, 1\), expected \(10, 2\)"):
-        initial_state(WrongShape(), cfg)
-    st, _ = initial_state(Box(), cfg)
+        start_nsga2(WrongShape(), cfg)
+    st, _ = start_nsga2(Box(), cfg)
     with pytest.raises(StateError, match="n_var, n_obj, n_constr"):
-        step(st, Pymoo(get_problem("zdt1")), cfg)
+        step_nsga2(st, Pymoo(get_problem("zdt1")), cfg)
     with pytest.raises(VariableBoundsError, match="ref_point has 3 entries"):
-        initial_state(Box(), cfg.model_copy(update={"ref_point": (1.0, 1.0, 1.0)}))
+        start_nsga2(Box(), cfg.model_copy(update={"ref_point": (1.0, 1.0, 1.0)}))
     with pytest.raises(StateError):
         NSGA2State.from_json({"version": 1})
     with pytest.raises(StateError, match="version"):

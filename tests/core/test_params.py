@@ -7,8 +7,15 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
-from core.params import BumpRoad, CostWeights, HalfCarParams, QuarterCarParams, StepRoad, TimeGrid
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.params import (
+    BumpRoad,
+    CostWeights,
+    HalfCarParams,
+    QuarterCarParams,
+    StepRoad,
+    TimeGrid,
+)
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
 
 
 def _q(**kw: Any) -> QuarterCarParams:
@@ -18,7 +25,7 @@ def _q(**kw: Any) -> QuarterCarParams:
 @pytest.mark.parametrize(
     ("field", "value", "limit"),
     [
-        # the plausibility floors of core.params: 1 kg, 1 N/m, 1 cm, 0.01 kg m^2
+        # the plausibility floors of core.models.params: 1 kg, 1 N/m, 1 cm, 0.01 kg m^2
         ("sprung_mass", 0.0, "greater than or equal to 1"),
         ("sprung_mass", -4500.0, "greater than or equal to 1"),
         ("unsprung_mass", float("nan"), "finite number"),

@@ -3,8 +3,8 @@
 References: the kernel's own single-loop path (:func:`core.engine.run_simulation`
 with the front point's gain, the code behind ``POST /api/simulate``), python-
 control (``control.lqr`` + ``control.forced_response`` one candidate at a time,
-:func:`core.pareto.evaluate_reference`), Pareto dominance by definition
-(pairwise comparison), the spec check of :mod:`core.spec_check`, and
+:func:`core.optimisation.pareto.problem.pareto_reference`), Pareto dominance by definition
+(pairwise comparison), the spec check of :mod:`core.design.spec_check`, and
 ``numpy.random.Generator`` determinism for bit-for-bit equality.
 """
 
@@ -19,20 +19,20 @@ import numpy.typing as npt
 import pytest
 from pydantic import ValidationError
 
-from core.controllers import GainSpec
+from core.design.controllers import GainSpec
+from core.design.spec_check import check_design, check_specs
 from core.engine import SimulationSpec, run_simulation
-from core.metric_registry import METRICS
-from core.nsga2_space import StateError
-from core.pareto import (
+from core.optimisation.nsga2.space import StateError
+from core.optimisation.pareto.config import OBJECTIVES, SCENARIOS, ParetoConfig
+from core.optimisation.pareto.problem import (
     UNMET_VIOLATION,
     evaluate_designs,
-    evaluate_reference,
-    problem_for,
+    pareto_problem,
+    pareto_reference,
     reference_gains,
 )
-from core.pareto_config import OBJECTIVES, SCENARIOS, ParetoConfig
-from core.pareto_run import ParetoState, initial_state, run, step
-from core.spec_check import check_design, check_specs
+from core.optimisation.pareto.run import ParetoState, run_pareto, start_pareto, step_pareto
+from core.simulation.metric_registry import METRICS
 
 Array = npt.NDArray[np.float64]
 
@@ -56,7 +56,7 @@ def _as_json(x: Any) -> str:
 
 @pytest.fixture(scope="module")
 def small_run() -> Any:
-    return run(ParetoConfig(**SMALL, objectives=("comfort", "travel", "road_holding")))
+    return run_pareto(ParetoConfig(**SMALL, objectives=("comfort", "travel", "road_holding")))
 
 
 def test_every_front_is_non_dominated_feasible_and_sorted(small_run: Any) -> None:
@@ -109,35 +109,35 @@ def test_archive_hypervolume_never_decreases(small_run: Any) -> None:
 
 
 def test_same_seed_same_front_bit_for_bit_other_seed_differs() -> None:
-    a = run(ParetoConfig(**SMALL))
-    b = run(ParetoConfig(**SMALL))
+    a = run_pareto(ParetoConfig(**SMALL))
+    b = run_pareto(ParetoConfig(**SMALL))
     assert _as_json(a.history) == _as_json(b.history)
     assert _as_json(a.state.to_json()) == _as_json(b.state.to_json())
-    c = run(ParetoConfig(**{**SMALL, "seed": 4}))
+    c = run_pareto(ParetoConfig(**{**SMALL, "seed": 4}))
     assert _as_json(c.last["front"]) != _as_json(a.last["front"])
 
 
 @pytest.mark.parametrize("k", [0, 2])
 def test_resume_through_json_is_bit_for_bit(k: int) -> None:
     cfg = ParetoConfig(**SMALL)
-    full = run(cfg)
-    part = run(cfg.model_copy(update={"generations": k}))
+    full = run_pareto(cfg)
+    part = run_pareto(cfg.model_copy(update={"generations": k}))
     saved = json.loads(json.dumps(part.state.to_json()))
-    rest = run(cfg, state=ParetoState.from_json(saved))
+    rest = run_pareto(cfg, state=ParetoState.from_json(saved))
     assert _as_json(rest.history) == _as_json(full.history[k + 1 :])
     assert _as_json(rest.state.to_json()) == _as_json(full.state.to_json())
 
 
 def test_step_is_pure_and_a_foreign_state_is_refused() -> None:
     cfg = ParetoConfig(**SMALL)
-    s0, _ = initial_state(cfg)
+    s0, _ = start_pareto(cfg)
     before = _as_json(s0.to_json())
-    _, sa = step(s0, cfg)
-    _, sb = step(s0, cfg)
+    _, sa = step_pareto(s0, cfg)
+    _, sb = step_pareto(s0, cfg)
     assert _as_json(s0.to_json()) == before
     assert _as_json(sa) == _as_json(sb)
     with pytest.raises(StateError, match="states"):
-        step(s0, ParetoConfig(**SMALL, vehicle="half-car"))
+        step_pareto(s0, ParetoConfig(**SMALL, vehicle="half-car"))
     with pytest.raises(StateError):
         ParetoState.from_json({"nsga2": {"version": 99}})
 
@@ -145,10 +145,10 @@ def test_step_is_pure_and_a_foreign_state_is_refused() -> None:
 def test_batched_problem_equals_python_control_one_candidate_at_a_time() -> None:
     """The batched LQR + fused kernel against control.lqr + control.forced_response."""
     for vehicle in ("quarter-car", "half-car"):
-        p = problem_for(ParetoConfig(vehicle=vehicle, objectives=("comfort", "force", "cost")))
+        p = pareto_problem(ParetoConfig(vehicle=vehicle, objectives=("comfort", "force", "cost")))
         X = 10 ** np.random.default_rng(7).uniform(-3, 3, (4, 5))
         fast = p.evaluate_batch(X)
-        slow = evaluate_reference(p, X)
+        slow = pareto_reference(p, X)
         assert np.array_equal(np.isfinite(fast.metrics), np.isfinite(slow.metrics))
         fin = np.isfinite(slow.metrics)
         rel = np.abs(fast.metrics[fin] - slow.metrics[fin]) / np.maximum(
@@ -162,8 +162,8 @@ def test_batched_problem_equals_python_control_one_candidate_at_a_time() -> None
 def test_quarter_car_front_beats_passive_on_comfort_at_no_more_travel() -> None:
     """Default run (100 x 50, ISO 8608 C at 20 m/s): active control pays off somewhere."""
     cfg = ParetoConfig()
-    res = run(cfg)
-    p = problem_for(cfg)
+    res = run_pareto(cfg)
+    p = pareto_problem(cfg)
     passive = evaluate_designs(p, {"passive": np.zeros(4)})["passive"]
     c0, t0 = passive["objectives"]
     better = [
@@ -181,12 +181,12 @@ def test_quarter_car_front_beats_passive_on_comfort_at_no_more_travel() -> None:
 
 
 def test_force_constraint_and_step_spec_constraints() -> None:
-    """G from the kernel's force peak and from core.spec_check's margins, as documented."""
+    """G from the kernel's force peak and from core.design.spec_check's margins, as documented."""
     cfg = ParetoConfig(
         **SMALL,
         constraints={"step_specs": ["overshoot_pct", "steady_state_error_pct", "settling_time_s"]},
     )
-    p = problem_for(cfg)
+    p = pareto_problem(cfg)
     assert p.constraint_names == (
         "stability",
         "force",
@@ -203,7 +203,7 @@ def test_force_constraint_and_step_spec_constraints() -> None:
     _, margin, _ = check_specs(p.model, cfg.vehicle, b.K, cfg.constraints.specs, comfort=False)
     for j, spec in enumerate(cfg.constraints.step_specs):
         np.testing.assert_array_equal(b.G[:, 2 + j], np.minimum(margin[spec], UNMET_VIOLATION))
-    res = run(cfg)
+    res = run_pareto(cfg)
     for q in res.last["front"]:  # every front design meets the chosen specs (spec_check's verdict)
         chk = check_design(p.model, cfg.vehicle, np.array([q["gain"]]), cfg.constraints.specs)
         missed = {v.spec for v in chk.violations}
@@ -213,7 +213,7 @@ def test_force_constraint_and_step_spec_constraints() -> None:
 
 def test_a_force_limit_below_every_design_leaves_only_the_near_passive_ones() -> None:
     cfg = ParetoConfig(**SMALL, constraints={"specs": {**_specs(), "max_force_n": 50.0}})
-    res = run(cfg)
+    res = run_pareto(cfg)
     for q in res.last["front"]:
         assert q["metrics"]["force_peak_n"] <= 50.0
     assert res.last["front"]  # weak weightings (near passive) stay within 50 N
@@ -227,7 +227,7 @@ def _specs() -> dict[str, float]:
 
 def test_feasibility_is_assess_on_the_scenario_with_lift_off() -> None:
     """Half-car on class C at 20 m/s: passive lifts the rear tyres (the model's truth)."""
-    p = problem_for(ParetoConfig(vehicle="half-car"))
+    p = pareto_problem(ParetoConfig(vehicle="half-car"))
     d = evaluate_designs(p, {"passive": np.zeros(14)})["passive"]
     assert d["feasible"]  # the run's constraints hold
     codes = [i["code"] for i in d["feasibility"]["issues"]]
@@ -239,7 +239,7 @@ def test_feasibility_is_assess_on_the_scenario_with_lift_off() -> None:
 
 
 def test_references_are_the_documented_designs() -> None:
-    p = problem_for(ParetoConfig(**SMALL))
+    p = pareto_problem(ParetoConfig(**SMALL))
     gains = reference_gains(p, ga=False)
     assert list(gains) == ["passive", "fsfb", "lqr"]
     assert not np.any(gains["passive"])
@@ -261,9 +261,9 @@ def test_alternative_scenarios_run(name: str) -> None:
     cfg = ParetoConfig(
         population=8, generations=1, scenario=SCENARIOS[name], objectives=("comfort", "cost")
     )
-    res = run(cfg)
+    res = run_pareto(cfg)
     assert res.last["front"] and res.last["hypervolume"] >= res.history[0]["hypervolume"] > 0
-    p = problem_for(cfg)
+    p = pareto_problem(cfg)
     assert p.grid.dt_s == (5e-3 if name == "bumps" else 1e-3)
 
 
@@ -291,14 +291,14 @@ def test_linear_scale_and_zero_q_bounds_are_allowed() -> None:
         **SMALL, variables={"lower": [0, 0, 0, 0, 1e-3], "upper": [100] * 5, "log_scale": False}
     )
     assert cfg.engine_config().log == (False,) * 5
-    _, summ = initial_state(cfg)
+    _, summ = start_pareto(cfg)
     X = np.array([p["genes"] for p in summ["front"]])
     assert np.all((X >= 0) & (X <= 100))
     assert summ["objectives"][0]["key"] in METRICS
 
 
 def test_summary_is_plain_json() -> None:
-    _, summ = initial_state(ParetoConfig(**SMALL))
+    _, summ = start_pareto(ParetoConfig(**SMALL))
     text = json.dumps(summ, allow_nan=False)  # no NaN or inf anywhere
     assert json.loads(text) == summ
     assert set(summ) >= {"front", "infeasible", "hypervolume", "objectives", "ref_point"}

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from core.errors import ScenarioError
-from core.iso8608 import ISO8608Road, class_gd_n0, synthesize
-from core.road_noise import road_noise, road_velocity_intensity, road_velocity_psd_one_sided
+from core.base.errors import ScenarioError
+from core.models.iso8608 import ISO8608Road, class_gd_n0, synthesize
+from core.models.road_noise import road_noise, road_velocity_intensity, road_velocity_psd_one_sided
 
 
 def test_intensity_formula_class_c() -> None:
-    # reference: analytic, W = 2 pi^2 n0^2 Gd(n0) v (module docstring of core.road_noise)
+    # reference: analytic, W = 2 pi^2 n0^2 Gd(n0) v (module docstring of core.models.road_noise)
     w = road_velocity_intensity("C", 10.0)
     assert w == pytest.approx(2 * math.pi**2 * 0.1**2 * 256e-6 * 10.0, rel=1e-15)
     assert road_velocity_psd_one_sided(256e-6, 10.0) == pytest.approx(2 * w, rel=1e-15)
@@ -25,7 +25,7 @@ def test_intensity_formula_class_c() -> None:
 def test_velocity_variance_of_a_synthesised_profile_matches_the_white_intensity(
     road_class: str, speed: float
 ) -> None:
-    # reference: core.iso8608.synthesize (harmonics a_i cos(2 pi n_i x + phi)); the time
+    # reference: core.models.iso8608.synthesize (harmonics a_i cos(2 pi n_i x + phi)); the time
     # derivative of the profile at speed v has variance sum a_i^2 / 2 (2 pi n_i v)^2.
     # A white velocity of two-sided intensity W band-limited to |f| in [v n_min, v n_max]
     # has variance 2 W v (n_max - n_min). Equal up to the bin quadrature (dn = 1/length).

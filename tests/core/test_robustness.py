@@ -8,20 +8,21 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from core.design import StateFeedback, design_place
-from core.evaluation import finite_or_none
-from core.metric_registry import STUDY_METRICS as METRICS
-from core.model import StateSpaceModel
-from core.presets import PAPER_FSFB_POLES, PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.response import simulate
-from core.robustness import (
+from core.design.methods import design_place
+from core.models.loop import StateFeedback
+from core.models.model import StateSpaceModel
+from core.models.presets import PAPER_FSFB_POLES, PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.vehicles import build_model
+from core.simulation.evaluation import finite_or_none
+from core.simulation.metric_registry import STUDY_METRICS as METRICS
+from core.simulation.response import simulate
+from core.studies.robustness import (
     Uncertainty,
     monte_carlo,
     percentile_with_inf,
     uncertain_parameters,
 )
-from core.sensitivity import default_scenario
-from core.vehicles import build_model
+from core.studies.sensitivity import sensitivity_scenario
 
 ZERO = {"sprung_mass_pct": 0.0, "stiffness_pct": 0.0, "damping_pct": 0.0}
 
@@ -34,7 +35,7 @@ def _same(a: float | None, b: float | None, rel: float = 1e-9) -> bool:
 
 
 def test_zero_spread_equals_the_nominal(qcar: StateSpaceModel) -> None:
-    # reference: core.response.simulate of the nominal design; zero spread must be the
+    # reference: core.simulation.response.simulate of the nominal design; zero spread must be the
     # nominal exactly (every sample's matrices are the nominal ones bit for bit)
     c = design_place(qcar, PAPER_FSFB_POLES)
     mc = monte_carlo(PAPER_QUARTER_CAR, c, uncertainty=Uncertainty(n_samples=25, **ZERO))
@@ -44,7 +45,7 @@ def test_zero_spread_equals_the_nominal(qcar: StateSpaceModel) -> None:
         st = mc.stats[k]
         assert finite_or_none(st.median) == finite_or_none(st.p05) == mc.nominal[k]
         assert finite_or_none(st.p95) == mc.nominal[k]
-    road, grid = default_scenario(PAPER_QUARTER_CAR)
+    road, grid = sensitivity_scenario(PAPER_QUARTER_CAR)
     ref = simulate(qcar, c, road, grid).metrics
     for k in METRICS:
         assert _same(mc.nominal[k], ref[k]), k
@@ -69,7 +70,7 @@ def test_same_seed_same_study(qcar: StateSpaceModel) -> None:
 def test_samples_follow_the_spreads_and_match_direct_simulation(qcar: StateSpaceModel) -> None:
     # reference: uniform on nominal * (1 +/- spread) (documented default: load +/-20 %,
     # stiffness and damping +/-10 %, unsprung mass exact); one sample re-simulated with
-    # core.response.simulate on the directly built model
+    # core.simulation.response.simulate on the directly built model
     c = design_place(qcar, PAPER_FSFB_POLES)
     mc = monte_carlo(PAPER_QUARTER_CAR, c)
     cols = {n: i for i, n in enumerate(mc.parameters)}
@@ -83,7 +84,7 @@ def test_samples_follow_the_spreads_and_match_direct_simulation(qcar: StateSpace
     i = 17
     upd = {n: f[i, j] * getattr(PAPER_QUARTER_CAR, n) for n, j in cols.items()}
     m = build_model(PAPER_QUARTER_CAR.model_copy(update=upd))
-    road, grid = default_scenario(PAPER_QUARTER_CAR)
+    road, grid = sensitivity_scenario(PAPER_QUARTER_CAR)
     fb = StateFeedback("fsfb", c.K, np.asarray(np.linalg.eigvals(m.A - m.B_u @ c.K), complex))
     ref = simulate(m, fb, road, grid).metrics
     for k in METRICS:

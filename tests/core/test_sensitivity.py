@@ -8,24 +8,26 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from core.controllers import FSFBSpec, design_controller
-from core.design import StateFeedback, design_lqr, design_place, passive
-from core.errors import GainError, ScenarioError
-from core.metric_registry import STUDY_METRICS as METRICS
-from core.model import StateSpaceModel
-from core.params import TimeGrid
-from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES, PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.response import simulate
-from core.sensitivity import (
-    SensitivitySettings,
-    default_scenario,
-    sensitivity_study,
+from core.base.errors import GainError, ScenarioError
+from core.design.controllers import FSFBSpec, design_controller
+from core.design.methods import design_lqr, design_place, passive
+from core.models.loop import StateFeedback
+from core.models.model import StateSpaceModel
+from core.models.params import TimeGrid
+from core.models.presets import (
+    PAPER_BUMP_ROAD,
+    PAPER_FSFB_POLES,
+    PAPER_HALF_CAR,
+    PAPER_QUARTER_CAR,
 )
-from core.vehicles import build_model
+from core.models.vehicles import build_model
+from core.simulation.metric_registry import STUDY_METRICS as METRICS
+from core.simulation.response import simulate
+from core.studies.sensitivity import SensitivitySettings, sensitivity_scenario, sensitivity_study
 
 MATRICES = ("A", "B_u", "B_w", "B_wd", "C", "D_u", "D_w")
 
-# the keys of core.response.simulate's metrics that the study reports
+# the keys of core.simulation.response.simulate's metrics that the study reports
 SAME_KEYS = METRICS
 
 
@@ -41,7 +43,7 @@ def _fsfb(qcar: StateSpaceModel) -> StateFeedback:
 
 @pytest.mark.parametrize("params", [PAPER_QUARTER_CAR, PAPER_HALF_CAR])
 def test_family_equals_direct_builds(params: object) -> None:
-    # reference: the vehicle builders (core.vehicles) run on the changed parameters
+    # reference: the vehicle builders (core.models.vehicles) run on the changed parameters
     assert not isinstance(params, str)
     model = build_model(params)  # type: ignore[arg-type]
     names = model.structure.parameters
@@ -63,12 +65,12 @@ def test_family_equals_direct_builds(params: object) -> None:
 
 
 def test_zero_change_equals_the_nominal_design(qcar: StateSpaceModel) -> None:
-    # reference: core.response.simulate of the nominal design (the engine's main path)
+    # reference: core.simulation.response.simulate of the nominal design (the engine's main path)
     c = _fsfb(qcar)
     s = sensitivity_study(
         PAPER_QUARTER_CAR, c, settings=SensitivitySettings(changes_pct=(-10.0, 0.0, 10.0))
     )
-    road, grid = default_scenario(PAPER_QUARTER_CAR)
+    road, grid = sensitivity_scenario(PAPER_QUARTER_CAR)
     ref = simulate(qcar, c, road, grid).metrics
     for k in SAME_KEYS:
         assert _close(s.nominal[k], ref[k], 1e-9), k  # type: ignore[arg-type]
@@ -81,11 +83,11 @@ def test_zero_change_equals_the_nominal_design(qcar: StateSpaceModel) -> None:
 
 
 def test_a_changed_case_equals_a_direct_simulation(qcar: StateSpaceModel) -> None:
-    # reference: core.response.simulate on the model rebuilt with M2 + 20 %, K unchanged,
+    # reference: core.simulation.response.simulate on the model rebuilt with M2 + 20 %, K unchanged,
     # and with K[Z2-Z1] - 10 % on the nominal model
     c = _fsfb(qcar)
     s = sensitivity_study(PAPER_QUARTER_CAR, c)
-    road, grid = default_scenario(PAPER_QUARTER_CAR)
+    road, grid = sensitivity_scenario(PAPER_QUARTER_CAR)
     heavy = build_model(PAPER_QUARTER_CAR.model_copy(update={"sprung_mass": 4500.0 * 1.2}))
     case = next(x for x in s.cases if x.parameter == "sprung_mass" and x.change_pct == 20.0)
     assert case.value == pytest.approx(5400.0)
@@ -109,7 +111,7 @@ def test_a_changed_case_equals_a_direct_simulation(qcar: StateSpaceModel) -> Non
 
 
 def test_road_scenario_and_half_car(hcar: StateSpaceModel) -> None:
-    # reference: core.response.simulate of the nominal half-car on the bump road
+    # reference: core.simulation.response.simulate of the nominal half-car on the bump road
     c = design_lqr(hcar, np.eye(14) * 1e3, 1e-7)
     grid = TimeGrid(duration_s=8.0, dt_s=5e-3)
     road = PAPER_BUMP_ROAD.model_copy(update={"start_m": 5.0})

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from core.model import StateSpaceModel
-from core.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
-from core.sensors import (
+from core.models.model import StateSpaceModel
+from core.models.presets import PAPER_HALF_CAR, PAPER_QUARTER_CAR
+from core.models.sensors import (
     ACCELEROMETER_DENSITY,
     SensorError,
     SensorSpec,
@@ -24,7 +24,7 @@ from core.sensors import (
 def test_sensors_that_are_model_outputs_have_the_models_rows(
     car: str, request: pytest.FixtureRequest
 ) -> None:
-    # reference: the model's own output rows (core.model._Outputs), built independently
+    # reference: the model's own output rows (core.models.model._Outputs), built independently
     model: StateSpaceModel = request.getfixturevalue(car)
     names = [n for n in sensor_catalog(model) if n in model.output_names]
     assert len(names) >= 2

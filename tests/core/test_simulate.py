@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from core.design import design_lqr, design_place, passive, poles_from_specs, stack_closed_loops
-from core.evaluation import _step_metrics
-from core.metrics import lyapunov_batch, quadratic_cost_from_state
-from core.model import StateSpaceModel
-from core.params import CostWeights, StepRoad, TimeGrid
-from core.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES, PAPER_SPECS
-from core.response import simulate
-from core.roads import road_profile
-from core.simulate import simulate_batch
+from core.design.methods import design_lqr, design_place, passive, poles_from_specs
+from core.models.loop import stack_closed_loops
+from core.models.model import StateSpaceModel
+from core.models.params import CostWeights, StepRoad, TimeGrid
+from core.models.presets import PAPER_BUMP_ROAD, PAPER_FSFB_POLES, PAPER_SPECS
+from core.models.roads import road_profile
+from core.numerics.foh import foh_trajectories
+from core.numerics.lyapunov import lyapunov_batch, quadratic_cost_from_state
+from core.simulation.evaluation import _step_metrics
+from core.simulation.response import simulate
 
 
 def _rel_err(y: np.ndarray, ref: np.ndarray) -> float:
@@ -52,7 +53,7 @@ def test_batch_equals_forced_response(
     )
     w = road_profile(road, t, model.axle_positions_m)
     cl = stack_closed_loops(model, _gains(model))
-    Y = simulate_batch(cl.A, cl.B, cl.C, cl.D, w, dt)
+    Y = foh_trajectories(cl.A, cl.B, cl.C, cl.D, w, dt)
     for i in range(cl.A.shape[0]):
         sys = control.ss(cl.A[i], cl.B[i], cl.C[i], cl.D[i])
         ref = control.forced_response(sys, t, w.T).outputs
@@ -65,7 +66,7 @@ def test_diverging_response_is_reported() -> None:
     C = np.array([[[1.0]]])
     D = np.zeros((1, 1, 1))
     with pytest.raises(ValueError, match="diverged"):
-        simulate_batch(A, B, C, D, np.ones((20_001, 1)), 1e-3)
+        foh_trajectories(A, B, C, D, np.ones((20_001, 1)), 1e-3)
 
 
 def test_open_loop_step_matches_table3(qcar: StateSpaceModel) -> None:
@@ -187,8 +188,8 @@ def test_closed_form_cost_equals_long_simulation(qcar: StateSpaceModel) -> None:
 
 
 def test_iso8608_road_through_simulate(qcar: StateSpaceModel) -> None:
-    # reference: core.iso8608.axle_roads is the road the response reports
-    from core.iso8608 import ISO8608Road, axle_roads
+    # reference: core.models.iso8608.axle_roads is the road the response reports
+    from core.models.iso8608 import ISO8608Road, axle_roads
 
     road = ISO8608Road(road_class="B", length_m=100.0, seed=3)
     r = simulate(qcar, passive(qcar), road, TimeGrid(duration_s=10.0, dt_s=2e-3))

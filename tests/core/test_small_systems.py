@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from core.batch_lqr import _riccati, lqr_batch
-from core.ga_config import GAConfig
-from core.ga_eval import problem_for, weights_from_genes
-from core.model import StateSpaceModel
-from core.root_locus_lqr import MAX_ORDER, lqr_root_locus, plant_polynomials
-from core.small_lyapunov import lyapunov_small
+from core.models.model import StateSpaceModel
+from core.numerics.batch_lqr import _riccati, lqr_batch
+from core.numerics.root_locus_lqr import MAX_ORDER, lqr_root_locus, plant_polynomials
+from core.numerics.small_lyapunov import lyapunov_small
+from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga.fitness import ga_problem, weights_from_genes
 
 
 def _plant(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +73,7 @@ def test_root_locus_equals_control_lqr(n: int) -> None:
 def test_the_ga_s_quarter_car_weightings_all_take_the_root_locus(qcar: StateSpaceModel) -> None:
     # reference: the Riccati residual (lqr_batch's acceptance test) of 2 000 weightings spread
     # over the GA's gene box and, log-uniform, six decades below its top
-    p = problem_for(GAConfig())
+    p = ga_problem(GAConfig())
     rng = np.random.default_rng(3)
     genes = np.vstack([rng.uniform(p.lo, p.hi, (1000, 5)), 10.0 ** rng.uniform(-4, 2, (1000, 5))])
     Q, R = weights_from_genes(p, genes)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-from core.discrete import discrete_cost
 from core.engine import resolve
-from core.van_loan import sampled_gramian
+from core.numerics.van_loan import sampled_gramian
+from core.output_feedback.discrete import discrete_cost
 
 
 def _quad(F: np.ndarray, Q: np.ndarray, dt: float) -> np.ndarray:
