@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint lint-js clean chromium cluster bench-scale
+.PHONY: run test lint lint-js docs clean chromium cluster bench-scale
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -42,16 +42,24 @@ $(NODE_STAMP): package.json package-lock.json
 lint-js: $(NODE_STAMP)
 	npx --no-install biome ci static
 
-## make lint: Python (ruff lint and format check, mypy --strict) and the dashboard's JS (Biome)
+## make lint: Python (ruff lint and format check, mypy --strict, the import-linter
+## contracts of core's layers) and the dashboard's JS (Biome)
 lint: $(STAMP) lint-js
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
 
-## make test: install if needed, lint, then the whole test suite with coverage
-test: $(STAMP) chromium lint
+## make docs: the documentation site (MkDocs, Material) in var/site; a broken link or
+## reference fails the build (--strict)
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir var/site
+
+## make test: install if needed, lint, build the docs, then the whole test suite with
+## coverage on both cores (pytest-xdist, a test file per worker), the 20 slowest printed
+test: $(STAMP) chromium lint docs
 	mkdir -p var
-	$(PY) -m pytest --cov=core --cov=app --cov-report=term:skip-covered --cov-report=json:var/coverage.json
+	$(PY) -m pytest -n 2 --dist loadfile --cov=core --cov=app --cov-report=term:skip-covered --cov-report=json:var/coverage.json
 
 ## make cluster: PostgreSQL, a Dask scheduler, two Dask workers and two API replicas on
 ## loopback ports (URLs printed); Ctrl-C stops them all. PostgreSQL runs as the postgres user.
@@ -63,4 +71,4 @@ bench-scale: $(STAMP)
 	$(PY) -m bench.scale --json
 
 clean:
-	rm -rf $(VENV) node_modules .pytest_cache .mypy_cache .ruff_cache var/coverage.json
+	rm -rf $(VENV) node_modules .pytest_cache .mypy_cache .ruff_cache var/coverage.json var/site

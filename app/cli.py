@@ -9,11 +9,11 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
-from core.models.vehicles import DEFAULT_VEHICLE, VEHICLES
+from core.models import DEFAULT_VEHICLE, VEHICLES
 
 if TYPE_CHECKING:
     from app.settings import Settings
-    from core.optimisation.ga.algorithm import GAGenerationSummary
+    from core.optimisation.ga import GAGenerationSummary
 
 __all__ = ["main"]
 
@@ -110,7 +110,7 @@ def _preflight(settings: Settings) -> Callable[[], Executor] | None:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from core.studies.reproduce import format_text, reproduce
+    from core.studies import format_text, reproduce
 
     rep = reproduce()
     if args.json:
@@ -129,8 +129,7 @@ def _progress(done: int, total: int, best: float, width: int = 30) -> None:
 
 
 def _ga(args: argparse.Namespace) -> int:
-    from core.optimisation.ga.algorithm import run_ga
-    from core.optimisation.ga.config import GAConfig
+    from core.optimisation.ga import GAConfig, run_ga
 
     config = GAConfig(vehicle=args.vehicle, seed=args.seed)
     total = config.generations
@@ -227,7 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 # --------------------------------------------------------------------------- pareto
 def _add_pareto(sub: Any) -> None:
-    from core.optimisation.pareto.config import DEFAULT_GENERATIONS, OBJECTIVES, SCENARIOS
+    from core.optimisation.pareto import DEFAULT_GENERATIONS, OBJECTIVES, SCENARIOS
 
     q = sub.add_parser(
         "pareto",
@@ -274,10 +273,15 @@ def _num(x: float | None) -> str:
 def _pareto(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
-    from core.optimisation.pareto import run as pareto_run
-    from core.optimisation.pareto.config import SCENARIOS, ParetoConfig
-    from core.optimisation.pareto.problem import evaluate_designs, pareto_problem, reference_gains
-    from core.simulation.metric_registry import METRICS
+    from core.optimisation import pareto
+    from core.optimisation.pareto import (
+        SCENARIOS,
+        ParetoConfig,
+        evaluate_designs,
+        pareto_problem,
+        reference_gains,
+    )
+    from core.simulation import METRICS
 
     try:
         config = ParetoConfig(
@@ -300,7 +304,7 @@ def _pareto(args: argparse.Namespace) -> int:
         if bar:
             _pareto_progress(s["generation"], total, s["hypervolume"])
 
-    res = pareto_run.run_pareto(config, on_generation=on_generation)
+    res = pareto.run_pareto(config, on_generation=on_generation)
     if bar:
         sys.stderr.write("\n")
     last = res.last

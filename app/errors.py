@@ -18,8 +18,8 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import Receive, Scope, Send
 
 from app.store import StoreError
-from core.base.errors import EngineError
-from core.models.vehicles import VEHICLES
+from core.base import EngineError
+from core.models import VEHICLES
 
 __all__ = [
     "ApiError",

@@ -156,7 +156,7 @@ class DaskExecutor(Executor):
         dies is rerun by Dask elsewhere; a lost scheduler raises
         :class:`ExecutorLostError`, as :meth:`submit` does.
         """
-        from core.optimisation.chunking import split_rows
+        from core.optimisation import split_rows
 
         n = int(getattr(rows, "shape", (len(rows),))[0])
         k = max(1, min(self.n_workers(), n // max(self.chunk_min, 1)))

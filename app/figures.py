@@ -6,7 +6,7 @@ from typing import Any
 
 import plotly.graph_objects as go
 
-from core.simulation.response import Response
+from core.simulation import Response
 
 __all__ = ["response_figure"]
 

@@ -42,7 +42,7 @@ from pydantic import BaseModel
 
 from app import worker
 from app.worker import WorkerResult
-from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga import GAConfig
 
 if TYPE_CHECKING:
     from app.settings import Settings
@@ -156,7 +156,7 @@ def _check_nsga2(settings: Settings, config: Any) -> None:
 
 
 def _register_nsga2() -> JobKind:
-    from core.optimisation.pareto.config import ParetoConfig
+    from core.optimisation.pareto import ParetoConfig
 
     kind = JobKind(
         NSGA2_KIND, ParetoConfig, worker.nsga2_initial, worker.nsga2_step, check=_check_nsga2

@@ -12,8 +12,8 @@ from typing import Any
 
 from app.errors import ApiError
 from app.settings import Settings
-from core.models.params import grid_points
-from core.optimisation.ga.config import GAConfig
+from core.models import grid_points
+from core.optimisation.ga import GAConfig
 
 __all__ = [
     "check_ga_config",
@@ -195,7 +195,7 @@ def check_pareto_scenario(
     ApiError
         422 naming the field and the setting.
     """
-    from core.models.vehicles import vehicle
+    from core.models import vehicle
 
     v = vehicle(cfg.vehicle)
     model = v.model(cfg.params)

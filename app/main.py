@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import copy
 import functools
 import gzip
 import hashlib
@@ -120,6 +122,9 @@ def create_app(
         warm.start()
         # likewise Plotly.js's hash and gzip (~0.5 s once per process)
         threading.Thread(target=bundle.prepare, name="gzip-plotly", daemon=True).start()
+        # the OpenAPI document is built before the first request, not by it (about 2 s
+        # once per process: the per-vehicle bodies are large)
+        await asyncio.to_thread(app.openapi)
         try:
             yield
         finally:
@@ -283,12 +288,7 @@ def _document(app: FastAPI, settings: Settings) -> None:
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
-            schema = get_openapi(
-                title=app.title,
-                version=app.version,
-                description=app.description,
-                routes=app.routes,
-            )
+            schema = _route_schema(app)
             if settings.token is not None:
                 schema.setdefault("components", {})["securitySchemes"] = {
                     "bearer": {"type": "http", "scheme": "bearer"}
@@ -301,3 +301,31 @@ def _document(app: FastAPI, settings: Settings) -> None:
         return app.openapi_schema
 
     app.openapi = openapi  # type: ignore[method-assign]
+
+
+_SCHEMA_LOCK = threading.Lock()
+_ROUTE_SCHEMAS: dict[tuple[Any, ...], dict[str, Any]] = {}
+
+
+def _route_schema(app: FastAPI) -> dict[str, Any]:
+    """The OpenAPI document of the app's routes: built once per process and route set.
+
+    Every app this process creates has the same routes, so the document (the
+    expensive part) is shared; each app gets its own copy to add its token
+    scheme and limits to.
+    """
+    key = (
+        app.title,
+        app.version,
+        app.description,
+        tuple(
+            (getattr(r, "path", ""), tuple(sorted(getattr(r, "methods", None) or ())))
+            for r in app.routes
+        ),
+    )
+    with _SCHEMA_LOCK:
+        if key not in _ROUTE_SCHEMAS:
+            _ROUTE_SCHEMAS[key] = get_openapi(
+                title=app.title, version=app.version, description=app.description, routes=app.routes
+            )
+        return copy.deepcopy(_ROUTE_SCHEMAS[key])

@@ -16,7 +16,7 @@ import orjson
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from app.job_status import JobStatus
-from core.design.controllers import (
+from core.design import (
     DiscreteSettings,
     DiscreteSpec,
     FSFBSpec,
@@ -30,16 +30,9 @@ from core.design.controllers import (
     StaticOutputSpec,
 )
 from core.engine import SimulationSpec
-from core.models.iso8608 import ISO8608Road
-from core.models.params import DesignSpecs
-from core.models.vehicles import DEFAULT_VEHICLE, VehicleName
-from core.output_feedback.designs import DEFAULT_NOISE_SEED
-from core.simulation.decimate import MIN_POINTS
-from core.simulation.scenario import ScenarioSpec
-from core.studies.actuator import MAX_FORCE_LIMIT
-from core.studies.frequency import DEFAULT_OUTPUTS
-from core.studies.robustness import Uncertainty
-from core.studies.sensitivity import SensitivitySettings
+from core.models import DEFAULT_NOISE_SEED, DEFAULT_VEHICLE, DesignSpecs, ISO8608Road, VehicleName
+from core.simulation import MIN_POINTS, ScenarioSpec
+from core.studies import DEFAULT_OUTPUTS, MAX_FORCE_LIMIT, SensitivitySettings, Uncertainty
 
 __all__ = [
     "ApiControllerSpec",
@@ -356,6 +349,22 @@ class MetricsOut(BaseModel):
     """Every metric the engine computes, by key (``<signal>_<stat>_<unit>``)."""
 
     metrics: dict[str, MetricOut]
+
+
+class ControllerKindOut(BaseModel):
+    """One controller kind: its spec's ``kind``, label, line colour and family."""
+
+    key: str
+    label: str
+    colour: str
+    family: Literal["state_feedback", "output_feedback"]
+    description: str
+
+
+class ControllerKindsOut(BaseModel):
+    """Every controller kind, in the order the page lists them."""
+
+    kinds: list[ControllerKindOut]
 
 
 class RankOut(BaseModel):
@@ -691,7 +700,7 @@ class RoadOut(BaseModel):
 
 
 # ------------------------------------------------------------------ multi-objective design
-from core.optimisation.pareto.config import ParetoConfig  # noqa: E402 (this section's own import)
+from core.optimisation.pareto import ParetoConfig  # noqa: E402 (this section's own import)
 
 
 def _passive_only() -> dict[str, Any]:

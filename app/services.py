@@ -19,7 +19,7 @@ from app.errors import ApiError
 from app.kinds import DEFAULT_KIND
 from app.schemas import ApiAnyControllerSpec, ApiControllerSpec, DesignRef, JobRef
 from app.store import Store
-from core.design.controllers import OUTPUT_FEEDBACK_KINDS, GainSpec, parse_controller_spec
+from core.design import OUTPUT_FEEDBACK_KINDS, GainSpec, parse_controller_spec
 
 __all__ = ["dumps", "numerics", "require_finite", "resolve_controller_spec"]
 

@@ -14,8 +14,8 @@ from typing import Any, Literal
 from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from core.models.params import MAX_HORIZON, MAX_POINTS
-from core.optimisation.ga.config import MAX_GENERATIONS, MAX_POPULATION
+from core.models import MAX_HORIZON, MAX_POINTS
+from core.optimisation.ga import MAX_GENERATIONS, MAX_POPULATION
 
 __all__ = ["LOOPBACK_HOSTS", "MIN_TOKEN_LENGTH", "Settings", "is_loopback"]
 

@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, RootModel, Tag
 from pydantic.fields import FieldInfo
 
 from app import schemas as base
-from core.design.controllers import (
+from core.design import (
     DiagWeight,
     DiscreteSpec,
     FSFBSpec,
@@ -33,10 +33,8 @@ from core.design.controllers import (
     StaticOutputSpec,
     Weight,
 )
-from core.models.sensors import sensor_catalog
-from core.models.vehicles import DEFAULT_VEHICLE, VEHICLES, Vehicle
-from core.studies.frequency import DEFAULT_OUTPUTS
-from core.studies.sensitivity import SensitivitySettings
+from core.models import DEFAULT_VEHICLE, VEHICLES, Vehicle, sensor_catalog
+from core.studies import DEFAULT_OUTPUTS, SensitivitySettings
 
 __all__ = [
     "BODIES",

@@ -23,10 +23,17 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.optimisation.chunking import concat_rows
-from core.optimisation.ga.algorithm import GAState, ga_finished, start_ga, step_ga
-from core.optimisation.ga.config import GAConfig
-from core.optimisation.ga.fitness import GAFitness, evaluate_genes, ga_problem
+from core.optimisation import concat_rows
+from core.optimisation.ga import (
+    GAConfig,
+    GAFitness,
+    GAState,
+    evaluate_genes,
+    ga_finished,
+    ga_problem,
+    start_ga,
+    step_ga,
+)
 
 __all__ = [
     "FanOut",
@@ -68,8 +75,8 @@ def ga_evaluate(config_json: str, genes: Rows) -> GAFitness:
 def nsga2_evaluate(config_json: str, X: Rows) -> Any:
     """A chunk of a multi-objective generation: :class:`core.optimisation.pareto.problem.Batch` of
     weightings ``X``."""
-    from core.optimisation.pareto.config import ParetoConfig
-    from core.optimisation.pareto.problem import pareto_problem as pareto_problem
+    from core.optimisation.pareto import ParetoConfig
+    from core.optimisation.pareto import pareto_problem as pareto_problem
 
     cfg = ParetoConfig.model_validate_json(config_json)
     return pareto_problem(cfg).evaluate_batch(X)
@@ -112,25 +119,23 @@ def ga_step(config_json: str, state: dict[str, Any], fan_out: FanOut | None = No
 def nsga2_initial(config_json: str, fan_out: FanOut | None = None) -> WorkerResult:
     """Generation 0 of a multi-objective run (:mod:`core.optimisation.pareto.run`): (state,
     summary, stop)."""
-    from core.optimisation.pareto import run as pareto_run
-    from core.optimisation.pareto.config import ParetoConfig
+    from core.optimisation import pareto
+    from core.optimisation.pareto import ParetoConfig
 
     cfg = ParetoConfig.model_validate_json(config_json)
     evaluate = _fanned(fan_out, nsga2_evaluate, config_json)
-    state, summary = pareto_run.start_pareto(cfg, evaluate=evaluate)
-    return state.to_json(), summary, pareto_run.pareto_finished(state, cfg)
+    state, summary = pareto.start_pareto(cfg, evaluate=evaluate)
+    return state.to_json(), summary, pareto.pareto_finished(state, cfg)
 
 
 def nsga2_step(
     config_json: str, state: dict[str, Any], fan_out: FanOut | None = None
 ) -> WorkerResult:
     """One multi-objective generation from a saved state: (next state, summary, stop)."""
-    from core.optimisation.pareto import run as pareto_run
-    from core.optimisation.pareto.config import ParetoConfig
+    from core.optimisation import pareto
+    from core.optimisation.pareto import ParetoConfig
 
     cfg = ParetoConfig.model_validate_json(config_json)
     evaluate = _fanned(fan_out, nsga2_evaluate, config_json)
-    nxt, summary = pareto_run.step_pareto(
-        pareto_run.ParetoState.from_json(state), cfg, evaluate=evaluate
-    )
-    return nxt.to_json(), summary, pareto_run.pareto_finished(nxt, cfg)
+    nxt, summary = pareto.step_pareto(pareto.ParetoState.from_json(state), cfg, evaluate=evaluate)
+    return nxt.to_json(), summary, pareto.pareto_finished(nxt, cfg)

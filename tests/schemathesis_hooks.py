@@ -243,7 +243,7 @@ def _engine_spec(spec: dict[str, Any]) -> dict[str, Any]:
 def _design(model: Any, spec: Any) -> bool:
     """Design ``spec`` on ``model`` (state or output feedback); its closed loop is stable."""
     from core.design.controllers import OUTPUT_FEEDBACK_KINDS, design_controller
-    from core.models.loop import is_stable
+    from core.numerics.stability import is_stable
     from core.output_feedback.designs import design_output_feedback
 
     if spec.kind in OUTPUT_FEEDBACK_KINDS:

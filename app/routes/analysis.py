@@ -30,20 +30,28 @@ from app.vehicle_schemas import (
     SensitivityBody,
     overrides,
 )
-from core.base.errors import EngineError
-from core.design.controllers import design_controller
+from core.base import EngineError
+from core.design import design_controller
 from core.engine import resolve
-from core.models.iso8608 import ISO8608Road, synthesize
-from core.models.loop import StateFeedback
-from core.models.model import StateSpaceModel
-from core.models.params import StepRoad, TimeGrid
-from core.models.roads import Road
-from core.models.vehicles import Params, Vehicle
-from core.studies.actuator import saturation_study
-from core.studies.comfort_study import comfort_study, iso_road_grid
-from core.studies.frequency import frequency_response
-from core.studies.robustness import monte_carlo
-from core.studies.sensitivity import sensitivity_study
+from core.models import (
+    ISO8608Road,
+    Params,
+    Road,
+    StateFeedback,
+    StateSpaceModel,
+    StepRoad,
+    TimeGrid,
+    Vehicle,
+    synthesize,
+)
+from core.studies import (
+    comfort_study,
+    frequency_response,
+    iso_road_grid,
+    monte_carlo,
+    saturation_study,
+    sensitivity_study,
+)
 
 router = APIRouter(prefix="/analysis", tags=["analysis"])
 

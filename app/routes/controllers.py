@@ -30,27 +30,25 @@ from app.schemas import (
 )
 from app.settings import Settings
 from app.vehicle_schemas import DiscreteBody, LQGBody, MarginsBody, overrides
-from core.base.errors import EngineError
-from core.design.controllers import (
+from core.base import EngineError
+from core.design import (
     DiscreteSpec,
     OutputFeedbackSpec,
     PassiveSpec,
     design_controller,
+    spec_scenarios,
 )
-from core.design.spec_check import spec_scenarios
 from core.engine import resolve
-from core.models.params import grid_points
-from core.models.road_noise import road_noise
-from core.models.sensors import default_sensors, sensor_catalog
-from core.models.vehicles import VehicleName
-from core.models.vehicles import vehicle as vehicle_of_name
-from core.output_feedback.designs import (
+from core.models import VehicleName, default_sensors, grid_points, road_noise, sensor_catalog
+from core.models import vehicle as vehicle_of_name
+from core.output_feedback import (
+    DEFAULT_DELAY_SAMPLES,
+    DEFAULT_SAMPLE_RATE_HZ,
     design_output_feedback,
     design_report,
     margins_of,
     sampled_dt,
 )
-from core.output_feedback.discrete import DEFAULT_DELAY_SAMPLES, DEFAULT_SAMPLE_RATE_HZ
 
 router = APIRouter(tags=["controllers"], responses=error_responses(400, 401, 403, 413, 422))
 

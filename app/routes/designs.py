@@ -14,9 +14,8 @@ from app.errors import ApiError, error_responses
 from app.schemas import DesignListOut, DesignOut, ExportOut
 from app.vehicle_schemas import DesignBody, overrides
 from core.engine import SimulationSpec, run_simulation
-from core.exports.files import export_design
-from core.exports.saved import DESIGN_SCENARIO, describe_saved
-from core.models.params import DesignSpecs
+from core.exports import DESIGN_SCENARIO, describe_saved, export_design
+from core.models import DesignSpecs
 
 router = APIRouter(tags=["designs"], responses=error_responses(400, 401, 403, 413, 422, 503))
 

@@ -30,7 +30,7 @@ from app.runner import JobNotResumableError, JobRunner, QueueFullError, Subscrib
 from app.schemas import CancelOut, JobDetailOut, JobListOut, JobOut
 from app.settings import Settings
 from app.store import Store, StoreError
-from core.optimisation.ga.config import GAConfig
+from core.optimisation.ga import GAConfig
 
 router = APIRouter(tags=["ga"], responses=error_responses(400, 401, 403, 413, 422, 503))
 

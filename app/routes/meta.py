@@ -1,4 +1,4 @@
-"""Health, presets, the vehicles and the metric registry."""
+"""Health, presets, the vehicles, the metric registry and the controller kinds."""
 
 from __future__ import annotations
 
@@ -9,19 +9,22 @@ from pydantic import BaseModel
 
 from app.deps import RunnerDep
 from app.errors import error_responses
-from app.schemas import HealthOut, MetricsOut, PresetsOut
+from app.schemas import ControllerKindsOut, HealthOut, MetricsOut, PresetsOut
 from core import __version__
-from core.models.params import CostWeights, HalfCosineBump
-from core.models.presets import (
+from core.design import controller_kinds_json
+from core.models import (
+    HALF_CAR,
     PAPER_BUMP_ROAD,
     PAPER_FSFB_POLES,
     PAPER_ROAD_DURATION_S,
     PAPER_SPECS,
+    QUARTER_CAR,
+    VEHICLES,
+    CostWeights,
+    HalfCosineBump,
 )
-from core.models.vehicles import HALF_CAR, QUARTER_CAR, VEHICLES
-from core.optimisation.ga.config import GAConfig
-from core.simulation.metric_registry import METRICS
-from core.simulation.scenario import vehicle_scenario
+from core.optimisation.ga import GAConfig
+from core.simulation import METRICS, vehicle_scenario
 
 router = APIRouter(tags=["meta"])
 
@@ -122,3 +125,11 @@ def presets() -> dict[str, Any]:
 def metrics() -> dict[str, Any]:
     """Every metric the engine computes: key (``<signal>_<stat>_<unit>``), unit, label."""
     return {"metrics": {k: m.to_json() for k, m in METRICS.items()}}
+
+
+@router.get(
+    "/controller-kinds", response_model=ControllerKindsOut, responses=error_responses(400, 401, 413)
+)
+def controller_kinds() -> dict[str, Any]:
+    """Every controller kind: the ``kind`` of its spec, its label, line colour and family."""
+    return {"kinds": controller_kinds_json()}

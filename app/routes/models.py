@@ -13,13 +13,17 @@ from app.deps import StoreDep
 from app.errors import error_responses
 from app.schemas import DesignAnswerOut, LQROut, ModelOut, ModelRequest, PoleZeroOut
 from app.vehicle_schemas import LQRBody, PlaceBody, PoleZeroBody, overrides, overrides_model
-from core.base.errors import EngineError
-from core.design.controllers import FSFBSpec, design_controller, place_fsfb
-from core.design.methods import damping_from_overshoot, dominant_poles_from_specs, passive
+from core.base import EngineError
+from core.design import (
+    FSFBSpec,
+    damping_from_overshoot,
+    design_controller,
+    dominant_poles_from_specs,
+    passive,
+    place_fsfb,
+)
 from core.engine import controller_report, describe_model, resolve
-from core.models.loop import loop_zeros
-from core.models.model import StateSpaceModel
-from core.models.vehicles import VEHICLES, Vehicle
+from core.models import VEHICLES, StateSpaceModel, Vehicle, loop_zeros
 
 router = APIRouter(tags=["models"], responses=error_responses(400, 401, 403, 413, 422))
 

@@ -23,17 +23,14 @@ from app.kinds import NSGA2_KIND
 from app.routes.ga import JOB_LINKS, queue_job
 from app.routes.meta import _fields
 from app.schemas import JobOut, ParetoEvaluateOut, ParetoEvaluateRequest, ParetoOptionsOut
-from core.base.errors import EngineError
-from core.design.controllers import design_controller
-from core.design.spec_check import SPEC_METRICS
-from core.optimisation.pareto.config import (
+from core.base import EngineError
+from core.design import SPEC_METRICS, design_controller
+from core.optimisation.pareto import (
     OBJECTIVES,
     SCENARIO_LABELS,
     SCENARIOS,
     STEP_SPECS,
     ParetoConfig,
-)
-from core.optimisation.pareto.problem import (
     evaluate_designs,
     objective_info,
     pareto_problem,

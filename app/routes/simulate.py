@@ -14,7 +14,7 @@ from app.figures import response_figure
 from app.schemas import SimulateOut
 from app.vehicle_schemas import SimulateBody, overrides
 from core.engine import SimulationSpec, planned_grid, run_simulation
-from core.simulation.decimate import minmax_indices
+from core.simulation import minmax_indices
 
 router = APIRouter(
     tags=["simulate"], responses=error_responses(400, 401, 403, 404, 409, 413, 422, 503)

@@ -1,1 +1,141 @@
-"""TODO face."""
+"""Designing a state feedback: the controller kinds and their specs, the design methods
+(passive, FSFB, LQR), modal placement and the FSFB search from specs, the spec check and
+the feasibility verdict.
+
+This is the package's public face: other packages and the service import from here
+(the import-linter contracts in pyproject.toml check it).
+"""
+
+from __future__ import annotations
+
+from core.design.controllers import (
+    MAX_STATES,
+    OUTPUT_FEEDBACK_KINDS,
+    ControllerSpec,
+    DiagWeight,
+    DiscreteSettings,
+    DiscreteSpec,
+    FSFBSpec,
+    GainEntry,
+    GainSpec,
+    LQGSpec,
+    LQRSpec,
+    LQRWeights,
+    OutputFeedbackSettings,
+    OutputFeedbackSpec,
+    PassiveSpec,
+    PlacementTarget,
+    Pole,
+    SensorChoice,
+    StaticOutputSpec,
+    Weight,
+    design_controller,
+    gain_controller,
+    parse_controller_spec,
+    place_fsfb,
+)
+from core.design.feasibility import (
+    FEASIBILITY_CODES,
+    MAX_EIGENVECTOR_CONDITION,
+    Feasibility,
+    FeasibilityIssue,
+    assess,
+    closed_loop_conditioning,
+)
+from core.design.fsfb_search import (
+    FSFBMethod,
+    SpecPlacement,
+    place_for_specs,
+)
+from core.design.kinds import (
+    CONTROLLER_KINDS,
+    ControllerKindInfo,
+    controller_kind,
+    controller_kinds_json,
+)
+from core.design.methods import (
+    PLACE_RTOL,
+    damping_from_overshoot,
+    design_lqr,
+    design_place,
+    dominant_poles_from_specs,
+    passive,
+    poles_from_specs,
+    validate_weights,
+)
+from core.design.modal import (
+    MIN_MODAL_CONTROLLABILITY,
+    ModalPlacer,
+    default_modes,
+    modal_place,
+)
+from core.design.spec_check import (
+    SPEC_METRICS,
+    SpecCheck,
+    SpecScenario,
+    SpecViolation,
+    check_design,
+    check_specs,
+    judge_rows,
+    spec_scenarios,
+)
+
+__all__ = [
+    "CONTROLLER_KINDS",
+    "FEASIBILITY_CODES",
+    "MAX_EIGENVECTOR_CONDITION",
+    "MAX_STATES",
+    "MIN_MODAL_CONTROLLABILITY",
+    "OUTPUT_FEEDBACK_KINDS",
+    "PLACE_RTOL",
+    "SPEC_METRICS",
+    "ControllerKindInfo",
+    "ControllerSpec",
+    "DiagWeight",
+    "DiscreteSettings",
+    "DiscreteSpec",
+    "FSFBMethod",
+    "FSFBSpec",
+    "Feasibility",
+    "FeasibilityIssue",
+    "GainEntry",
+    "GainSpec",
+    "LQGSpec",
+    "LQRSpec",
+    "LQRWeights",
+    "ModalPlacer",
+    "OutputFeedbackSettings",
+    "OutputFeedbackSpec",
+    "PassiveSpec",
+    "PlacementTarget",
+    "Pole",
+    "SensorChoice",
+    "SpecCheck",
+    "SpecPlacement",
+    "SpecScenario",
+    "SpecViolation",
+    "StaticOutputSpec",
+    "Weight",
+    "assess",
+    "check_design",
+    "check_specs",
+    "closed_loop_conditioning",
+    "controller_kind",
+    "controller_kinds_json",
+    "damping_from_overshoot",
+    "default_modes",
+    "design_controller",
+    "design_lqr",
+    "design_place",
+    "dominant_poles_from_specs",
+    "gain_controller",
+    "judge_rows",
+    "modal_place",
+    "parse_controller_spec",
+    "passive",
+    "place_for_specs",
+    "place_fsfb",
+    "poles_from_specs",
+    "spec_scenarios",
+    "validate_weights",
+]

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
 from core.base.errors import GainError, WeightError
 from core.design.methods import design_lqr, design_place, passive
-from core.models.loop import ControllerKind, StateFeedback, check_gain
+from core.models.loop import ControllerKind, StateFeedback, check_gain, closed_loop_matrix
 
 if TYPE_CHECKING:
     from core.design.fsfb_search import SpecPlacement
@@ -30,15 +30,28 @@ from core.models.sensors import MAX_NOISE_DENSITY, MIN_NOISE_DENSITY
 
 __all__ = [
     "MAX_STATES",
+    "OUTPUT_FEEDBACK_KINDS",
     "ControllerSpec",
+    "DiagWeight",
+    "DiscreteSettings",
+    "DiscreteSpec",
     "FSFBSpec",
+    "GainEntry",
     "GainSpec",
+    "LQGSpec",
     "LQRSpec",
     "LQRWeights",
+    "OutputFeedbackSettings",
+    "OutputFeedbackSpec",
     "PassiveSpec",
     "PlacementTarget",
+    "Pole",
+    "SensorChoice",
+    "StaticOutputSpec",
+    "Weight",
     "design_controller",
     "gain_controller",
+    "parse_controller_spec",
     "place_fsfb",
 ]
 
@@ -315,7 +328,7 @@ def gain_controller(model: StateSpaceModel, K: Any, kind: ControllerKind = "lqr"
             loc=("K",),
         )
     Ka = check_gain(model, Ka)
-    closed = model.A - model.B_u @ Ka
+    closed = closed_loop_matrix(model, Ka)
     with np.errstate(all="ignore"):
         cond = float(np.linalg.cond(closed)) if np.all(np.isfinite(closed)) else math.inf
     if not cond <= MAX_CLOSED_LOOP_CONDITION:

@@ -10,7 +10,7 @@ error, or lift a tyre off the road. :func:`assess` answers with one
 Codes
 -----
 ``unstable``
-    A closed-loop pole with ``Re >= 0`` (:func:`core.models.loop.is_stable`).
+    A closed-loop pole with ``Re >= 0`` (:func:`core.numerics.stability.is_stable`).
 ``ill_conditioned``
     The closed loop's eigenvector matrix has a condition number above
     :data:`MAX_EIGENVECTOR_CONDITION` (its poles are then not where they are
@@ -37,8 +37,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from core.models.loop import MAX_CLOSED_LOOP_CONDITION, is_stable
+from core.models.loop import MAX_CLOSED_LOOP_CONDITION, closed_loop_matrix
 from core.models.model import StateSpaceModel
+from core.numerics.stability import is_stable
 from core.simulation.evaluation import lift_off_warnings
 
 __all__ = [
@@ -100,7 +101,7 @@ def closed_loop_conditioning(model: StateSpaceModel, K: npt.ArrayLike) -> tuple[
     Both are ``inf`` for a non-finite or defective closed loop.
     """
     Kr = np.atleast_2d(np.asarray(K, dtype=float))
-    Acl = model.A - model.B_u @ Kr
+    Acl = closed_loop_matrix(model, Kr)
     if not np.all(np.isfinite(Acl)):
         return float("inf"), float("inf")
     _, V = np.linalg.eig(Acl)
@@ -161,7 +162,7 @@ def assess(
     Kr = np.atleast_2d(np.asarray(K, dtype=float))
     issues: list[FeasibilityIssue] = []
     if poles is None:
-        Acl = model.A - model.B_u @ Kr
+        Acl = closed_loop_matrix(model, Kr)
         p = np.linalg.eigvals(Acl) if np.all(np.isfinite(Acl)) else np.array([np.nan])
     else:
         p = np.asarray(poles, dtype=complex)

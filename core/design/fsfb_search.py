@@ -46,7 +46,7 @@ from core.base.errors import PolePlacementError
 from core.design.methods import dominant_poles_from_specs
 from core.design.modal import MIN_MODAL_CONTROLLABILITY, ModalPlacer, default_modes, modal_place
 from core.design.spec_check import SpecCheck, check_design, check_specs
-from core.models.loop import StateFeedback
+from core.models.loop import StateFeedback, closed_loop_matrix
 from core.models.model import StateSpaceModel, modes
 from core.models.params import DesignSpecs
 
@@ -109,7 +109,7 @@ def _objective(margin: dict[str, Array]) -> Array:
 
 
 def _feedback(model: StateSpaceModel, K: Array, targets: Sequence[complex]) -> StateFeedback:
-    poles = np.asarray(np.linalg.eigvals(model.A - model.B_u @ K), dtype=complex)
+    poles = np.asarray(np.linalg.eigvals(closed_loop_matrix(model, K)), dtype=complex)
     order = np.lexsort((poles.imag, -poles.real))
     return StateFeedback(
         "fsfb", K, poles[order], requested_poles=np.asarray(list(targets), dtype=complex)

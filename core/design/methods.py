@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.base.errors import PolePlacementError, UncontrollableError, WeightError
-from core.models.loop import ControllerKind, StateFeedback, sorted_poles
+from core.models.loop import ControllerKind, StateFeedback, closed_loop_matrix, sorted_poles
 from core.models.model import StateSpaceModel, controllability
 from core.models.params import DesignSpecs
 
@@ -164,7 +164,7 @@ def design_place(model: StateSpaceModel, poles: npt.ArrayLike) -> StateFeedback:
         K = np.atleast_2d(np.asarray(control.place(model.A, model.B_u, p), dtype=float))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise PolePlacementError(f"pole placement failed: {exc}") from exc
-    achieved = sorted_poles(np.linalg.eigvals(model.A - model.B_u @ K))
+    achieved = sorted_poles(np.linalg.eigvals(closed_loop_matrix(model, K)))
     want = sorted_poles(p)
     err = max(float(np.min(np.abs(achieved - z))) / max(abs(z), 1.0) for z in want)
     if not np.all(np.isfinite(K)) or err > PLACE_RTOL:
@@ -249,7 +249,7 @@ def design_lqr(
     return StateFeedback(
         kind,
         K,
-        sorted_poles(np.linalg.eigvals(model.A - model.B_u @ K)),
+        sorted_poles(np.linalg.eigvals(closed_loop_matrix(model, K))),
         Q=Qa,
         R=Ra,
         P=Pa,

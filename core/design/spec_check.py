@@ -36,7 +36,7 @@ import numpy.typing as npt
 from core.base.errors import SimulationError
 from core.base.memo import LRU, digest
 from core.design.feasibility import Feasibility, FeasibilityIssue, assess, closed_loop_conditioning
-from core.models.loop import stack_closed_loops
+from core.models.loop import closed_loop_matrix, stack_closed_loops
 from core.models.model import StateSpaceModel
 from core.models.params import CostWeights, DesignSpecs, StepRoad, TimeGrid
 from core.models.roads import Road
@@ -313,7 +313,7 @@ def _scenario_rows(
             except SimulationError as exc:
                 rows[name] = {}
                 diverged.append(f"{controller}: on the {s.description}: {exc}")
-        Acl = model.A - model.B_u @ K
+        Acl = closed_loop_matrix(model, K)
         finite = bool(np.all(np.isfinite(Acl)))
         poles = np.asarray(np.linalg.eigvals(Acl) if finite else [np.nan], dtype=np.complex128)
         poles.flags.writeable = False

@@ -6,7 +6,8 @@ state ``x`` of :class:`core.models.model.StateSpaceModel`. The paper writes
 into ``K``.
 
 This module is the one place where ``A - B K`` is formed (:func:`close_loops`)
-and where stability is decided (:func:`is_stable`, with its margin).
+on a model; stability is decided by :func:`core.numerics.stability.is_stable`, with
+its margin.
 """
 
 from __future__ import annotations
@@ -20,17 +21,17 @@ import numpy.typing as npt
 
 from core.base.errors import GainError
 from core.models.model import StateSpaceModel
+from core.numerics.stability import is_stable
 
 __all__ = [
     "MAX_CLOSED_LOOP_CONDITION",
-    "STABILITY_MARGIN",
     "ClosedLoop",
     "ControllerKind",
     "StateFeedback",
     "check_gain",
     "close_loops",
     "closed_loop",
-    "is_stable",
+    "closed_loop_matrix",
     "loop_zeros",
     "sorted_poles",
     "stack_closed_loops",
@@ -42,26 +43,6 @@ ControllerKind = Literal["passive", "fsfb", "lqr", "ga_lqr"]
 
 #: An explicit gain whose closed loop is worse conditioned than this is refused as singular.
 MAX_CLOSED_LOOP_CONDITION = 1e13
-
-
-#: A pole is stable when its real part is below ``-STABILITY_MARGIN |pole|`` (and below
-#: ``-STABILITY_MARGIN`` for poles near 0): an undamped mode (damping ratio < 1e-8) is not
-#: stable, whatever the rounding of its real part.
-STABILITY_MARGIN = 1e-8
-
-
-def is_stable(poles: npt.ArrayLike, axis: int = -1) -> npt.NDArray[np.bool_]:
-    """Whether every pole along ``axis`` lies in the open left half-plane, by a margin.
-
-    Examples
-    --------
-    >>> bool(is_stable([-1 + 2j, -1 - 2j])), bool(is_stable([1e-17 + 3j, 1e-17 - 3j]))
-    (True, False)
-    """
-    p = np.asarray(poles, dtype=complex)
-    bound = -STABILITY_MARGIN * np.maximum(np.abs(p), 1.0)
-    out: npt.NDArray[np.bool_] = np.all(np.isfinite(p) & (p.real < bound), axis=axis)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,11 +163,29 @@ def close_loops(plant: _Plant, K: npt.ArrayLike) -> ClosedLoop:
     Ka = np.asarray(K, dtype=float)
     KE = Ka @ plant.B_wd
     return ClosedLoop(
-        A=plant.A - plant.B_u @ Ka,
+        A=closed_loop_matrix(plant, Ka),
         B=plant.B_w + plant.A @ plant.B_wd - plant.B_u @ KE,
         C=plant.C - plant.D_u @ Ka,
         D=plant.D_w + plant.C @ plant.B_wd - plant.D_u @ KE,
     )
+
+
+def closed_loop_matrix(plant: _Plant, K: npt.ArrayLike) -> Array:
+    """The state matrix ``A - B_u K`` of ``u = -K x`` on the physical state (batches broadcast).
+
+    The closed loop's poles are its eigenvalues; :func:`close_loops` uses it
+    for the whole loop.
+
+    Examples
+    --------
+    >>> from core.models.presets import PAPER_QUARTER_CAR
+    >>> from core.models.vehicles import quarter_car
+    >>> m = quarter_car(PAPER_QUARTER_CAR)
+    >>> bool(np.array_equal(closed_loop_matrix(m, np.zeros((1, 4))), m.A))
+    True
+    """
+    out: Array = plant.A - plant.B_u @ np.asarray(K, dtype=float)
+    return out
 
 
 def check_gain(model: StateSpaceModel, K: npt.ArrayLike | StateFeedback) -> Array:

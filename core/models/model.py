@@ -30,6 +30,7 @@ from scipy import linalg, signal
 
 from core.base.errors import ModelError, ScenarioError
 from core.base.memo import LRU, digest
+from core.numerics.stability import is_stable
 
 __all__ = [
     "Element",
@@ -725,7 +726,7 @@ def _report(A: Array, B: Array, tol: float) -> RankReport:
         full_rank=not bad,
         rank=A.shape[0] - len(bad),
         defective_modes=bad,
-        stable_defects=all(s.real < 0 for s in bad),
+        stable_defects=bool(is_stable(np.asarray(bad, dtype=complex))),
         margin=margin,
         tolerance=tol,
     )

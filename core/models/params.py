@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = [
+    "MAX_HORIZON",
+    "MAX_POINTS",
     "MAX_SEED",
     "BumpRoad",
     "BumpRoadTagged",

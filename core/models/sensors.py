@@ -9,7 +9,7 @@ the model's physical form ``x' = A x + B_u u + B_w w + B_wd w'``:
 Unlike the model's own outputs (``StateSpaceModel.C``), a sensor may depend
 on the road *velocity* ``w'``: an accelerometer on an axle feels the tyre
 damper force ``c_t (w' - z')``. That term, ``dwd``, is a direct feedthrough
-of the process noise (white road velocity, :mod:`core.models.road_noise`) into the
+of the process noise (white road velocity, :mod:`core.models.process_noise`) into the
 measurement; :mod:`core.output_feedback.estimation` treats it as a cross-covariance between
 process and measurement noise.
 

@@ -34,6 +34,7 @@ import numpy.typing as npt
 
 from core.numerics.lyapunov import lyapunov_batch
 from core.numerics.root_locus_lqr import lqr_root_locus
+from core.numerics.stability import is_stable
 
 __all__ = ["BatchLQR", "lqr_batch"]
 
@@ -190,7 +191,7 @@ def lqr_batch(
         & good
         & np.all(np.isfinite(P), axis=(1, 2))
         & (residual <= tol)
-        & np.all(poles.real < 0, axis=1)
+        & is_stable(poles, axis=1)
     )
     K = np.where(ok[:, None, None], K, 0.0)
     return BatchLQR(K=K, P=P, poles=poles, ok=ok, residual=residual)

@@ -4,7 +4,7 @@ The engine's entry for the controllers a truck can run (issue 13): a spec of
 :mod:`core.design.controllers` (``LQGSpec``, ``StaticOutputSpec``, ``DiscreteSpec``)
 becomes an :class:`OutputFeedbackDesign` (:func:`design_output_feedback`),
 built on the LQR of its weights, the sensors of :mod:`core.models.sensors` and the
-road noise of :mod:`core.models.road_noise`:
+road noise of :mod:`core.models.process_noise`:
 
 * ``"lqg"``: :func:`core.output_feedback.lqg.design_lqg` (LQR gain and Kalman filter);
 * ``"static_output"``: :func:`core.output_feedback.lqg.static_output_feedback` (``u = -F y``
@@ -54,10 +54,10 @@ from core.design.controllers import DiscreteSpec, LQGSpec, OutputFeedbackSpec, S
 from core.design.feasibility import Feasibility, assess
 from core.design.methods import design_lqr
 from core.design.spec_check import spec_scenarios
-from core.models.loop import ClosedLoop, StateFeedback, is_stable
+from core.models.loop import ClosedLoop, StateFeedback
 from core.models.model import StateSpaceModel
 from core.models.params import CostWeights, StepRoad, TimeGrid
-from core.models.road_noise import road_noise
+from core.models.process_noise import road_noise
 from core.models.roads import Road
 from core.models.sensors import (
     DEFAULT_NOISE_SEED,
@@ -66,6 +66,7 @@ from core.models.sensors import (
     default_sensors,
     measurement,
 )
+from core.numerics.stability import is_stable
 from core.output_feedback.discrete import (
     DiscreteController,
     design_discrete,

@@ -56,7 +56,7 @@ from core.base.errors import DesignError, ScenarioError, SimulationError
 from core.models.loop import StateFeedback
 from core.models.model import StateSpaceModel
 from core.models.params import StepRoad, TimeGrid
-from core.models.road_noise import RoadNoise
+from core.models.process_noise import RoadNoise
 from core.models.roads import Road, road_profile
 from core.models.sensors import Measurement, SensorSpec
 from core.numerics.foh import foh_trajectories

@@ -1,7 +1,7 @@
 """The estimator's model and the Kalman filter gain (continuous and discrete).
 
 The estimator's state is the vehicle state together with the road under
-each axle, the road being integrated white noise (:mod:`core.models.road_noise`):
+each axle, the road being integrated white noise (:mod:`core.models.process_noise`):
 
     [x; w]' = [A B_w; 0 0] [x; w] + [B_u; 0] u + [B_wd; I] xi,
     y       = [C_m D_mw] [x; w] + D_mu u + D_mwd xi + v,
@@ -46,10 +46,10 @@ import numpy.typing as npt
 from scipy import linalg
 
 from core.base.errors import DesignError
-from core.models.loop import is_stable
 from core.models.model import StateSpaceModel
-from core.models.road_noise import RoadNoise
+from core.models.process_noise import RoadNoise
 from core.models.sensors import Measurement
+from core.numerics.stability import is_stable
 from core.numerics.van_loan import sampled_gramian
 
 __all__ = [
@@ -156,7 +156,11 @@ def pbh_detectability(
         margin = min(margin, sv)
         if sv < tol:
             bad.append(complex(s))
-    ok = all(abs(s) < 1.0 for s in bad) if discrete else all(s.real < 0 for s in bad)
+    ok = (
+        all(abs(s) < 1.0 for s in bad)
+        if discrete
+        else bool(is_stable(np.asarray(bad, dtype=complex)))
+    )
     return ok, bad, float(margin)
 
 
@@ -272,7 +276,7 @@ def estimator_model(
     meas : Measurement
         From :func:`core.models.sensors.measurement`.
     noise : RoadNoise
-        From :func:`core.models.road_noise.road_noise`.
+        From :func:`core.models.process_noise.road_noise`.
     force_noise_density : float
         Optional white noise on the actuator force, one-sided density
         [N/sqrt(Hz)] (intensity ``rho^2 / 2``), entering like the force

@@ -38,11 +38,12 @@ import numpy as np
 import numpy.typing as npt
 
 from core.base.errors import DesignError
-from core.models.loop import StateFeedback, is_stable
+from core.models.loop import StateFeedback
 from core.models.model import StateSpaceModel
-from core.models.road_noise import RoadNoise, road_noise
+from core.models.process_noise import RoadNoise, road_noise
 from core.models.sensors import Measurement, SensorSpec, default_sensors, measurement
 from core.numerics.lyapunov import solve_lyapunov
+from core.numerics.stability import is_stable
 from core.output_feedback.estimation import EstimatorModel, KalmanFilter, estimator_model, kalman
 
 __all__ = [

@@ -40,8 +40,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize
 
-from core.models.loop import is_stable
 from core.models.model import StateSpaceModel
+from core.numerics.stability import is_stable
 from core.output_feedback.discrete import DiscreteController, zoh
 from core.output_feedback.lqg import OutputFeedback
 

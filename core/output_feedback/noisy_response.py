@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from core.models.loop import is_stable
 from core.models.model import StateSpaceModel
 from core.models.params import StepRoad, TimeGrid
 from core.models.roads import Road, road_profile
 from core.models.sensors import Measurement
 from core.numerics.foh import foh_trajectories
+from core.numerics.stability import is_stable
 from core.output_feedback.loop_metrics import scenario_metrics
 from core.output_feedback.lqg import OutputFeedback, output_feedback_loop
 

@@ -34,13 +34,14 @@ import numpy.typing as npt
 
 from core.base.errors import ScenarioError, SimulationError
 from core.base.memo import LRU
-from core.models.loop import ClosedLoop, is_stable
+from core.models.loop import ClosedLoop
 from core.models.model import StateSpaceModel, controllability
 from core.models.params import CostWeights, StepRoad, TimeGrid
 from core.models.roads import Road, road_profile
 from core.numerics.crossings import first_crossing, last_exit
 from core.numerics.foh import foh_trajectories
 from core.numerics.lyapunov import quadratic_cost_from_state
+from core.numerics.stability import is_stable
 from core.numerics.statistics import rms
 from core.simulation.comfort import MTVV_WINDOW_S, weight_wk, wk_cascade
 from core.simulation.metric_registry import METRICS, SIGNALS, metrics_for_outputs

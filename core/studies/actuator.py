@@ -34,16 +34,18 @@ import numpy as np
 import numpy.typing as npt
 
 from core.base.errors import ScenarioError, SimulationError
-from core.models.loop import StateFeedback, check_gain, closed_loop, is_stable
+from core.models.loop import StateFeedback, check_gain, closed_loop
 from core.models.model import StateSpaceModel
 from core.models.params import CostWeights, StepRoad, TimeGrid
 from core.models.roads import Road, road_profile
 from core.numerics.foh import discretize_foh, foh_trajectories
+from core.numerics.stability import is_stable
 from core.simulation.evaluation import dc_gain, finite_or_none, reduce_outputs, time_axis
 from core.simulation.response import Response
 
 __all__ = [
     "COMPARED_METRICS",
+    "MAX_FORCE_LIMIT",
     "ActuatorDemand",
     "SaturatedResponse",
     "SaturationReport",

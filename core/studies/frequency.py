@@ -26,8 +26,9 @@ import numpy.typing as npt
 
 from core.base.errors import ScenarioError
 from core.design.methods import passive
-from core.models.loop import ClosedLoop, StateFeedback, closed_loop, is_stable
+from core.models.loop import ClosedLoop, StateFeedback, closed_loop
 from core.models.model import StateSpaceModel, modes
+from core.numerics.stability import is_stable
 from core.simulation.evaluation import dc_gain
 
 __all__ = [

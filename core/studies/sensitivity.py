@@ -22,10 +22,11 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
 from core.base.errors import ScenarioError
-from core.models.loop import StateFeedback, check_gain, close_loops, is_stable
+from core.models.loop import StateFeedback, check_gain, close_loops
 from core.models.params import CostWeights, StepRoad, TimeGrid
 from core.models.roads import Road, scenario_json
 from core.models.vehicles import Params, build_model, vehicle_of
+from core.numerics.stability import is_stable
 from core.simulation.evaluation import evaluate_columns, finite_or_none
 from core.simulation.metric_registry import STUDY_METRICS
 

@@ -346,3 +346,26 @@ def test_numpy_answers_serialise_without_crashing_the_process(tmp_path: Path) ->
     assert run.returncode == 0, run.stderr[-2000:]
     # reference: the grid, round(4.7014 / 0.001) + 1 samples
     assert run.stdout.split() == ["200", str(round(4.7014433746476625 / 0.001) + 1)]
+
+
+def test_the_openapi_document_is_built_at_start_up(client: TestClient) -> None:
+    # the first GET /openapi.json must not build it (about 2 s): the lifespan did
+    app = client.app
+    assert app.openapi_schema is not None  # type: ignore[attr-defined]
+    first = client.get("/openapi.json").json()
+    assert first == client.get("/openapi.json").json()
+    assert "/api/controller-kinds" in first["paths"]
+
+
+def test_controller_kinds_are_served_from_the_one_registry(client: TestClient) -> None:
+    # reference: core.design.kinds.CONTROLLER_KINDS, and the kinds the specs accept
+    from typing import get_args
+
+    from core.design import OUTPUT_FEEDBACK_KINDS
+    from core.models import ControllerKind
+
+    kinds = client.get("/api/controller-kinds").json()["kinds"]
+    keys = [k["key"] for k in kinds]
+    assert keys == [*get_args(ControllerKind), *OUTPUT_FEEDBACK_KINDS]
+    assert {k["family"] for k in kinds if k["key"] in OUTPUT_FEEDBACK_KINDS} == {"output_feedback"}
+    assert all(k["colour"].startswith("#") and len(k["colour"]) == 7 for k in kinds)

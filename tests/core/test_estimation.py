@@ -8,7 +8,7 @@ import pytest
 from scipy import integrate, linalg
 
 from core.models.model import StateSpaceModel
-from core.models.road_noise import road_noise
+from core.models.process_noise import road_noise
 from core.models.sensors import SensorSpec, default_sensors, full_state_sensors, measurement
 from core.output_feedback.estimation import (
     discrete_kalman,

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from core.studies.reproduce import reproduce
+from core.studies.paper_tables import reproduce
 
 
 def test_reproduction_values() -> None:

@@ -9,11 +9,15 @@ import pytest
 
 from core.base.errors import ScenarioError
 from core.models.iso8608 import ISO8608Road, class_gd_n0, synthesize
-from core.models.road_noise import road_noise, road_velocity_intensity, road_velocity_psd_one_sided
+from core.models.process_noise import (
+    road_noise,
+    road_velocity_intensity,
+    road_velocity_psd_one_sided,
+)
 
 
 def test_intensity_formula_class_c() -> None:
-    # reference: analytic, W = 2 pi^2 n0^2 Gd(n0) v (module docstring of core.models.road_noise)
+    # reference: analytic, W = 2 pi^2 n0^2 Gd(n0) v (module docstring of core.models.process_noise)
     w = road_velocity_intensity("C", 10.0)
     assert w == pytest.approx(2 * math.pi**2 * 0.1**2 * 256e-6 * 10.0, rel=1e-15)
     assert road_velocity_psd_one_sided(256e-6, 10.0) == pytest.approx(2 * w, rel=1e-15)

@@ -12,7 +12,7 @@ constraints ``G`` out, in one batch per generation:
 3. ``G`` (feasible where every entry is <= 0), normalised:
 
    - ``stability``: ``max Re(p) / max(|p|, 1) + STABILITY_MARGIN`` over the
-     closed-loop poles (<= 0 exactly when :func:`core.models.loop.is_stable` holds);
+     closed-loop poles (<= 0 exactly when :func:`core.numerics.stability.is_stable` holds);
    - ``force``: ``force_peak_n / max_force_n - 1`` on the scenario;
    - each chosen step spec: ``value / limit - 1`` on the 1 m road step of the
      vehicle's step grid (:func:`core.design.spec_check.check_specs`); a spec that is
@@ -48,7 +48,7 @@ import numpy.typing as npt
 from core.design.feasibility import assess
 from core.design.methods import design_place, poles_from_specs
 from core.design.spec_check import check_specs
-from core.models.loop import STABILITY_MARGIN, stack_closed_loops
+from core.models.loop import stack_closed_loops
 from core.models.model import StateSpaceModel
 from core.models.params import TimeGrid
 from core.models.presets import PAPER_FSFB_POLES
@@ -56,6 +56,7 @@ from core.models.roads import Road
 from core.models.vehicles import vehicle
 from core.numerics.batch_lqr import lqr_batch
 from core.numerics.foh import foh_trajectories
+from core.numerics.stability import STABILITY_MARGIN
 from core.optimisation.ga.config import GAConfig
 from core.optimisation.ga.fitness import Problem as GAProblem
 from core.optimisation.ga.fitness import ga_problem as ga_problem_for

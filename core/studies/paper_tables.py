@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from core.design.methods import design_place, passive
-from core.models.loop import StateFeedback
+from core.models.loop import StateFeedback, closed_loop_matrix
 from core.models.model import (
     StateSpaceModel,
     controllability,
@@ -153,7 +153,8 @@ def half_car_row(controller: StateFeedback) -> dict[str, Any]:
 
 def _ga_controller(model: StateSpaceModel, summary: GAGenerationSummary) -> StateFeedback:
     K = np.array([summary.best_gain])
-    return StateFeedback("ga_lqr", K, np.sort_complex(np.linalg.eigvals(model.A - model.B_u @ K)))
+    poles = np.asarray(np.linalg.eigvals(closed_loop_matrix(model, K)), dtype=complex)
+    return StateFeedback("ga_lqr", K, np.sort_complex(poles))
 
 
 def reproduce(*, seed: int = 0) -> Reproduction:
