@@ -26,6 +26,7 @@ from core.design.controllers import (
     design_controller,
 )
 from core.design.fsfb_search import SpecPlacement
+from core.design.kinds import controller_kind
 from core.design.spec_check import check_design, judge_rows, spec_scenarios
 from core.models.loop import StateFeedback
 from core.models.model import (
@@ -195,8 +196,9 @@ def controller_report(
     computed on a spec scenario (see :func:`core.design.spec_check.check_design`).
     """
     specs = specs or PAPER_SPECS
-    name = label or {"fsfb": "FSFB", "lqr": "LQR", "ga_lqr": "GA-LQR"}.get(
-        feedback.kind, feedback.kind
+    # a designed controller is named by its label; the passive suspension by its kind
+    name = label or (
+        feedback.kind if feedback.kind == "passive" else controller_kind(feedback.kind).label
     )
     check = (
         placement.check

@@ -9,6 +9,7 @@ This is the package's public face: other packages and the service import from he
 from __future__ import annotations
 
 from core.design.controllers import (
+    DESIGNERS,
     MAX_STATES,
     OUTPUT_FEEDBACK_KINDS,
     ControllerSpec,
@@ -52,6 +53,7 @@ from core.design.kinds import (
     ControllerKindInfo,
     controller_kind,
     controller_kinds_json,
+    register_controller_kind,
 )
 from core.design.methods import (
     PLACE_RTOL,
@@ -82,6 +84,7 @@ from core.design.spec_check import (
 
 __all__ = [
     "CONTROLLER_KINDS",
+    "DESIGNERS",
     "FEASIBILITY_CODES",
     "MAX_EIGENVECTOR_CONDITION",
     "MAX_STATES",
@@ -136,6 +139,7 @@ __all__ = [
     "place_for_specs",
     "place_fsfb",
     "poles_from_specs",
+    "register_controller_kind",
     "spec_scenarios",
     "validate_weights",
 ]

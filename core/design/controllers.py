@@ -11,12 +11,13 @@ a :class:`GainSpec` before the engine sees them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
-from core.base.errors import GainError, WeightError
+from core.base.errors import DesignError, GainError, WeightError
 from core.design.methods import design_lqr, design_place, passive
 from core.models.loop import ControllerKind, StateFeedback, check_gain, closed_loop_matrix
 
@@ -29,6 +30,7 @@ from core.models.presets import PAPER_SPECS
 from core.models.sensors import MAX_NOISE_DENSITY, MIN_NOISE_DENSITY
 
 __all__ = [
+    "DESIGNERS",
     "MAX_STATES",
     "OUTPUT_FEEDBACK_KINDS",
     "ControllerSpec",
@@ -380,12 +382,37 @@ def design_controller(model: StateSpaceModel, spec: ControllerSpec) -> StateFeed
     >>> c.kind, c.stable
     ('lqr', True)
     """
-    if isinstance(spec, PassiveSpec):
-        return passive(model)
-    if isinstance(spec, FSFBSpec):
-        if spec.poles is not None:
-            return design_place(model, [complex(re, im) for re, im in spec.poles])
-        return place_fsfb(model, spec).feedback
-    if isinstance(spec, LQRSpec):
-        return design_lqr(model, spec.weights(model.n_states), spec.R)
+    for cls in type(spec).__mro__:  # a per-vehicle subclass designs as its base
+        designer = DESIGNERS.get(cls)
+        if designer is not None:
+            return designer(model, spec)
+    raise DesignError(f"no design method for a {type(spec).__name__}")
+
+
+def _design_passive(model: StateSpaceModel, spec: Any) -> StateFeedback:
+    return passive(model)
+
+
+def _design_fsfb(model: StateSpaceModel, spec: Any) -> StateFeedback:
+    if spec.poles is not None:
+        return design_place(model, [complex(re, im) for re, im in spec.poles])
+    return place_fsfb(model, spec).feedback
+
+
+def _design_lqr(model: StateSpaceModel, spec: Any) -> StateFeedback:
+    return design_lqr(model, spec.weights(model.n_states), spec.R)
+
+
+def _design_gain(model: StateSpaceModel, spec: Any) -> StateFeedback:
     return gain_controller(model, spec.K, spec.origin)
+
+
+#: The design method of each state-feedback spec type: ``(model, spec) -> StateFeedback``.
+#: :func:`design_controller` dispatches through it; a new kind adds its spec type here
+#: (and to :data:`ControllerSpec`) and its entry to :data:`core.design.kinds.CONTROLLER_KINDS`.
+DESIGNERS: dict[type[BaseModel], Callable[[StateSpaceModel, Any], StateFeedback]] = {
+    PassiveSpec: _design_passive,
+    FSFBSpec: _design_fsfb,
+    LQRSpec: _design_lqr,
+    GainSpec: _design_gain,
+}

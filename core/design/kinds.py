@@ -10,10 +10,18 @@ docs/contributing.md).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
-__all__ = ["CONTROLLER_KINDS", "ControllerKindInfo", "controller_kind", "controller_kinds_json"]
+__all__ = [
+    "CONTROLLER_KINDS",
+    "ControllerKindInfo",
+    "controller_kind",
+    "controller_kinds_json",
+    "register_controller_kind",
+]
 
 Family = Literal["state_feedback", "output_feedback"]
 
@@ -44,7 +52,7 @@ class ControllerKindInfo:
 
 
 #: Every controller kind, in the order the page lists them.
-CONTROLLER_KINDS: tuple[ControllerKindInfo, ...] = (
+CONTROLLER_KINDS: list[ControllerKindInfo] = [
     ControllerKindInfo("passive", "Passive", "#8b949e", "state_feedback", "no actuator force"),
     ControllerKindInfo(
         "fsfb", "FSFB", "#d29922", "state_feedback", "pole placement from the specs"
@@ -66,7 +74,7 @@ CONTROLLER_KINDS: tuple[ControllerKindInfo, ...] = (
     ControllerKindInfo(
         "discrete", "discrete LQG", "#1a7f37", "output_feedback", "LQG at the ECU's rate"
     ),
-)
+]
 
 
 def controller_kind(key: str) -> ControllerKindInfo:
@@ -92,3 +100,23 @@ def controller_kind(key: str) -> ControllerKindInfo:
 def controller_kinds_json() -> list[dict[str, Any]]:
     """Every kind as plain JSON (the answer of ``GET /api/controller-kinds``)."""
     return [asdict(k) for k in CONTROLLER_KINDS]
+
+
+@contextmanager
+def register_controller_kind(info: ControllerKindInfo) -> Iterator[ControllerKindInfo]:
+    """List ``info`` among the kinds while the ``with`` block runs (tests, plug-ins).
+
+    A permanent kind is an entry of :data:`CONTROLLER_KINDS` instead.
+
+    Raises
+    ------
+    ValueError
+        A kind of that key is already listed.
+    """
+    if any(k.key == info.key for k in CONTROLLER_KINDS):
+        raise ValueError(f"controller kind {info.key!r} is already registered")
+    CONTROLLER_KINDS.append(info)
+    try:
+        yield info
+    finally:
+        CONTROLLER_KINDS.remove(info)

@@ -1,38 +1,22 @@
-// The dashboard's design-and-compare core: reads the design panel, designs
-// every controller, simulates them on the step (and the road when its tab is
-// shown) and hands the answers to the views. The panels' and tabs' own state
-// lives in their controllers, which this one builds: the GA runs
-// (ga-runs.js), the Pareto runs (pareto-runs.js), the analysis studies
-// (studies.js), the output-feedback fieldset (output-feedback.js), the saved
-// designs (saved-designs.js) and the URL (url-sync.js). No physics here and
-// no element lookups: every number shown comes from the API, every element
-// belongs to a view.
+// The dashboard's controller: reads the views' inputs, asks the API, and
+// hands the answers back to the views. No physics here and no element
+// lookups: every number shown comes from the API, every element belongs to a
+// view.
 
 import { ApiError } from "./api.js";
+import { fullResults, stepCsv, stepJson } from "./export.js";
 import { GARuns } from "./ga-runs.js";
-import { OutputFeedback } from "./output-feedback.js";
 import { ParetoRuns } from "./pareto-runs.js";
-import { SavedDesigns } from "./saved-designs.js";
 import { Studies } from "./studies.js";
-import { UrlSync } from "./url-sync.js";
-import { controllerKinds, countNumbers, isOutputFeedback, labelOf, parseNumbers, parsePoles } from "./util.js";
+import { countNumbers, labelOf, parseNumbers, parsePoles } from "./util.js";
 import { DEFAULT_VEHICLE, VEHICLES, vehicle } from "./vehicles.js";
+import { OUTPUT_FEEDBACK_KINDS } from "./views/output_feedback.js";
 
 const STEP_OUTPUTS = ["body_position", "body_acceleration", "working_space", "actuator_force"];
 const STEP_HEIGHT_M = 1.0; // the API's unit road step
 const ROAD_OUTPUTS = ["body_velocity", "pitch"]; // those the vehicle has
 const ROAD_DT_S = 0.005;
 const EDIT_DELAY_MS = 150;
-
-/**
- * The kinds the design panel saves (keys of {@link Controller#controllerSpecs}), in the API's order: its
- * state-feedback designs but the passive truck (no controller), and the output-feedback fieldset's LQG
- * (continuous or discrete, under "lqg").
- * @returns {import("./util.js").ControllerKind[]}
- */
-function savedKinds() {
-  return controllerKinds().filter((k) => k.key !== "passive" && (k.family === "state_feedback" || k.key === "lqg"));
-}
 
 /**
  * @typedef {object} Views the views main.js built
@@ -48,11 +32,11 @@ function savedKinds() {
  * @property {import("./views/convergence.js").ConvergenceView} convergence
  * @property {import("./views/road.js").RoadView} road
  * @property {import("./views/analysis.js").AnalysisView} analysis
- * @property {import("./views/pareto.js").ParetoView} pareto
+ * @property {import("./views/tradeoff.js").TradeoffView} tradeoff
  * @property {import("./views/output_feedback.js").OutputFeedbackView} outputFeedback
  */
 
-/** Designs and compares the controllers; wires the panels' and tabs' controllers to each other. */
+/** Wires the views to the API: designs, simulations, GA runs, saved designs, the URL. */
 export class Controller {
   /**
    * @param {{api: import("./api.js").ApiClient, url: import("./state.js").UrlState, presets: object, views: Views}} parts
@@ -60,55 +44,32 @@ export class Controller {
    */
   constructor({ api, url, presets, views }) {
     this.api = api;
+    this.url = url;
     this.presets = presets;
     this.v = views;
     this.vehicles = Object.fromEntries(VEHICLES.map((n) => [n, vehicle(presets, n)]));
     this.vehicle = DEFAULT_VEHICLE;
     this.choices = {}; // the controller panel's inputs per vehicle, kept while another vehicle is shown
+    this.compare = new Set(); // saved design ids shown in the comparison
+    this.designs = [];
     this.lastStep = [];
     this.lastParams = {};
     this.lastControllers = null;
     this.seq = 0;
     this.timer = null;
-    const showError = (err, inline) => this.showError(err, inline);
-    const screen = () => ({ vehicle: this.vehicle, params: this.lastParams, step: this.lastStep });
-    this.ofb = new OutputFeedback({ api, view: views.outputFeedback }, { showError });
     this.ga = new GARuns(
       { api, panel: views.ga, plot: views.convergence },
       {
-        vehicle: () => this.current,
-        params: () => views.params.read(this.vehicle),
-        specs: () => views.specs.read(),
-        onConfig: () => views.designs.showSaveError(null),
+        config: () => this.gaConfig(),
         label: (name, seed) => `${this.vehicles[name]?.short ?? name} seed ${seed}`,
-        title: (name) => views.page.vehicleLabel(name),
+        title: (name) => this.#vehicleTitle(name),
         onStart: () => this.showTab("ga"),
         onFinished: (run) => {
           this.writeUrl();
           if (run.vehicle === this.vehicle) this.scheduleUpdate();
         },
-        onError: showError,
+        onError: (err) => this.showError(err),
       },
-    );
-    this.saved = new SavedDesigns(
-      { api, view: views.designs, specs: views.specs, page: views.page, sources: savedKinds() },
-      {
-        screen,
-        controllers: (specs) => this.controllerSpecs(specs),
-        show: (d) => {
-          this.setVehicle(d.vehicle);
-          views.params.reset(d.vehicle);
-          views.params.set(d.vehicle, d.params);
-        },
-        update: () => this.update(),
-        scheduleUpdate: () => this.scheduleUpdate(),
-        writeUrl: () => this.writeUrl(),
-        showError,
-      },
-    );
-    this.urlSync = new UrlSync(
-      { url, views, ga: this.ga, designs: this.saved },
-      { screen, vehicle: () => this.current, setVehicle: (name) => this.setVehicle(name), showTab: (t) => this.showTab(t) },
     );
     this.studies = new Studies({
       api,
@@ -117,14 +78,14 @@ export class Controller {
         vehicle: this.vehicle,
         params: this.lastParams,
         controllers: this.lastControllers || {},
-        specs: views.specs.read(),
+        specs: this.v.specs.read(),
         specScenarios: this.lastStep.find((r) => r.sim.spec_check)?.sim.spec_check.spec_scenarios,
       }),
       onError: (msg) => views.page.showBanner(msg),
     });
-    this.picked = null; // a front point of the Pareto tab, in the comparison
+    this.picked = null; // a front point of the Trade-off tab, in the comparison
     this.pareto = new ParetoRuns(
-      { api, view: views.pareto },
+      { api, view: views.tradeoff },
       {
         context: () => this.paretoContext(),
         onPick: (entry) => {
@@ -132,16 +93,17 @@ export class Controller {
           this.scheduleUpdate();
         },
         onSaved: async (d) => {
-          await this.saved.added(d);
+          this.compare.add(d.id);
+          await this.refreshDesigns();
           this.scheduleUpdate();
           this.pareto.refreshReferences();
         },
-        onError: showError,
+        onError: (err) => this.showError(err),
       },
     );
   }
 
-  /** What the Pareto tab's runs need from the page (values null where an input is bad). */
+  /** What the Trade-off tab's runs need from the page (values null where an input is bad). */
   paretoContext() {
     const { values, ok } = this.v.params.read(this.vehicle);
     return {
@@ -159,22 +121,19 @@ export class Controller {
     return this.vehicles[this.vehicle];
   }
 
-  /** The saved designs (GET /api/designs), as last listed. */
-  get designs() {
-    return this.saved.designs;
-  }
-
   /** Bind the views, restore what the URL asks for, and show the first results. */
   async start() {
     const v = this.v;
     const later = () => this.scheduleUpdate();
     v.controllers.set({ poles: this.presets.fsfb_poles.map((p) => `${p[0]}, ${p[1]}`).join("\n") });
-    await this.ofb.loadSensors();
+    await this.#loadSensors();
     this.setVehicle(DEFAULT_VEHICLE);
     v.outputFeedback.bindChange(later);
+    v.designs.bindDesignExport((id, format) => this.exportDesign(id, format));
     v.params.bindChange(later);
     v.specs.bindChange(later);
     v.controllers.bindChange(later);
+    v.ga.bindChange(() => this.writeUrl());
     v.page.bindVehicle((name) => {
       this.setVehicle(name);
       later();
@@ -184,6 +143,15 @@ export class Controller {
       v.specs.reset();
       later();
     });
+    v.designs.bindSave((name, source) => this.saveDesign(name, source));
+    v.designs.bindCompare((id, shown) => {
+      if (shown) this.compare.add(id);
+      else this.compare.delete(id);
+      later();
+    });
+    v.designs.bindLoad((id) => this.loadDesign(id));
+    v.designs.bindDelete((id) => this.deleteDesign(id));
+    v.designs.bindExport((format) => this.exportStep(format));
     v.tabs.bindTab((name) => this.showTab(name));
     v.step.bindShowInfeasible(() => {
       const specs = v.specs.read();
@@ -192,11 +160,29 @@ export class Controller {
 
     await this.pareto.init();
 
-    await this.saved.refreshDesigns();
-    const shown = await this.urlSync.follow();
+    await this.refreshDesigns();
+    const link = this.url.read();
+    const notes = [];
+    if (link.unreadable) notes.push("This link's screen state (#s=) is corrupt and could not be read");
+    let shown = false;
+    if (link.design) {
+      shown = await this.loadDesign(link.design);
+      if (!shown) notes.push(`The linked design was not found (${link.design}); it may have been deleted`);
+    } else if (link.state) {
+      notes.push(...(await this.applyState(link.state)));
+    }
+    if (notes.length) {
+      const preset = link.state ? "" : ": showing the paper's preset";
+      v.page.showNotice(`${notes.join(". ")}${preset}.`);
+    }
     if (!shown) await this.update();
     this.writeUrl(); // the URL now says what is on screen (a dead or corrupt link is cleared)
     v.page.markReady();
+  }
+
+  /** @param {string} name @returns {string} the vehicle's name as the menu shows it */
+  #vehicleTitle(name) {
+    return this.v.page.vehicleLabel(name);
   }
 
   // --- the main update: designs, simulations, plots ----------------------------------------
@@ -223,10 +209,10 @@ export class Controller {
     try {
       const base = { vehicle: this.vehicle, params };
       const entries = this.#entries(controllers);
-      const ofb = this.ofb.design(base, controllers.lqg, specs);
+      const ofb = this.#designOutputFeedback(base, controllers.lqg, specs);
       const step = await Promise.allSettled(
         entries.map((e) =>
-          this.api.simulate({ ...base, controller: e.controller, outputs: STEP_OUTPUTS, specs, ...this.ofb.scenario(e) }),
+          this.api.simulate({ ...base, controller: e.controller, outputs: STEP_OUTPUTS, specs, ...this.#noise(e) }),
         ),
       );
       const ofbAnswer = await ofb;
@@ -252,9 +238,11 @@ export class Controller {
     }
   }
 
-  /** The controllers to simulate: the design panel's, the Pareto pick, then the saved designs ticked for this vehicle. */
+  /** The controllers to simulate: the design panel's, then the saved designs ticked for this vehicle. */
   #entries(controllers) {
-    const saved = this.saved.compared(this.vehicle);
+    const saved = [...this.compare]
+      .map((id) => this.designs.find((d) => d.id === id && d.vehicle === this.vehicle))
+      .filter(Boolean);
     const picked = this.picked?.vehicle === this.vehicle ? [this.picked] : [];
     const ga = this.ga.chosen(this.vehicle);
     const label = (kind, c) => {
@@ -274,9 +262,47 @@ export class Controller {
         label: `saved: ${d.name}`,
         saved: true,
         // a saved output-feedback design is simulated from its own spec
-        controller: isOutputFeedback(d.controller_spec?.kind) ? d.controller_spec : { kind: "design", design_id: d.id },
+        controller: OUTPUT_FEEDBACK_KINDS.has(d.controller_spec?.kind)
+          ? d.controller_spec
+          : { kind: "design", design_id: d.id },
       })),
     ];
+  }
+
+  /** The scenario part of a simulation body: output feedback gets the panel's noise seed. */
+  #noise(entry, scenario = { road: { kind: "step" } }) {
+    if (!OUTPUT_FEEDBACK_KINDS.has(entry.controller.kind)) return scenario.duration_s ? { scenario } : {};
+    return { scenario: { ...scenario, noise_seed: this.noiseSeed } };
+  }
+
+  /**
+   * Design the panel's LQG for its margins and verdict (null when there is none or it fails: shown inline).
+   * @returns {Promise<object|null>}
+   */
+  async #designOutputFeedback(base, spec, specs) {
+    if (!spec) return null;
+    const { kind, ...fields } = spec;
+    const body = { ...base, ...fields, noise_seed: this.noiseSeed };
+    if (specs.max_force_n) body.max_force_n = specs.max_force_n;
+    try {
+      return await this.api.designOutputFeedback(kind, body);
+    } catch (err) {
+      this.showError(err, (msg) => this.v.outputFeedback.showError(msg));
+      return null;
+    }
+  }
+
+  /** The sensor catalogue of every vehicle (GET /api/sensors/{vehicle}). */
+  async #loadSensors() {
+    this.sensors = {};
+    try {
+      const all = await Promise.all(VEHICLES.map((n) => this.api.sensors(n)));
+      VEHICLES.forEach((n, i) => {
+        this.sensors[n] = all[i];
+      });
+    } catch (err) {
+      this.showError(err);
+    }
   }
 
   /** Simulate the bump road for the entries the road plot compares. */
@@ -296,7 +322,7 @@ export class Controller {
             params: this.lastParams,
             controller: e.controller,
             outputs,
-            ...this.ofb.scenario(e, scenario),
+            ...this.#noise(e, scenario),
           })
           .then((sim) => ({ ...e, sim })),
       ),
@@ -341,8 +367,16 @@ export class Controller {
     } catch (e) {
       c.showLqrError(e.message);
     }
-    const lqg = this.ofb.spec(out.lqr);
-    if (lqg) out.lqg = lqg;
+    const of = this.v.outputFeedback;
+    of.showError(null);
+    try {
+      this.noiseSeed = of.noiseSeed();
+      const lqg = out.lqr ? of.spec(out.lqr) : null;
+      if (lqg) out.lqg = lqg;
+      else if (of.values().on) of.showError("the LQG is built on the LQR: fix its weights first");
+    } catch (e) {
+      of.showError(e.message);
+    }
     const run = this.ga.chosen(this.vehicle);
     if (run) out.ga_lqr = { kind: "job", job_id: run.id };
     return out;
@@ -388,16 +422,208 @@ export class Controller {
     }
   }
 
-  // --- URL, vehicle and tabs -----------------------------------------------------------------
+  // --- GA ------------------------------------------------------------------------------------
 
-  /** Keep what is on screen in the URL (url-sync.js). */
-  writeUrl() {
-    this.urlSync.write();
+  /** The GA job to start from the panel and the current vehicle's parameters (null when an input is bad). */
+  gaConfig() {
+    this.v.designs.showSaveError(null);
+    const { values, ok } = this.v.ga.read();
+    if (!ok) return null;
+    const { values: params, ok: paramsOk } = this.v.params.read(this.vehicle);
+    if (!paramsOk) return null;
+    const cfg = {
+      vehicle: this.vehicle,
+      population: Math.round(values.population),
+      generations: Math.round(values.generations),
+      elite_fraction: values.elite_fraction,
+      crossover_fraction: values.crossover_fraction,
+      mutation_fraction: values.mutation_fraction,
+      seed: Math.round(values.seed),
+    };
+    const specs = this.v.specs.read();
+    if (!specs) return null;
+    cfg.specs = specs; // the run's constraints follow the Specs panel (F1-F5)
+    cfg[this.current.presetKey] = params;
+    return { cfg, label: `${this.current.short} seed ${cfg.seed}` };
   }
 
   /** Drop the latest GA stream as a network failure would (the browser tests use it). */
   dropStream() {
     this.ga.dropStream();
+  }
+
+  // --- saved designs -------------------------------------------------------------------------
+
+  /** Fetch the saved designs and list them. */
+  async refreshDesigns() {
+    try {
+      this.designs = (await this.api.designs()).items;
+    } catch (err) {
+      this.showError(err);
+      return;
+    }
+    this.v.designs.showDesigns(this.designs, this.compare);
+  }
+
+  /**
+   * Save one of the design panel's controllers with the current parameters, and show it in the comparison.
+   * @param {string} name
+   * @param {string} source controller kind: "fsfb", "lqr" or "ga_lqr"
+   */
+  async saveDesign(name, source) {
+    const view = this.v.designs;
+    const inline = (msg) => view.showSaveError(msg);
+    inline(null);
+    if (!name) return inline("give the design a name");
+    const specs = this.v.specs.read();
+    if (!specs) return;
+    const controller = this.controllerSpecs(specs)[source];
+    if (!controller) {
+      const why = {
+        ga_lqr: "run a GA on this vehicle first",
+        lqg: "tick “design an LQG” and choose its sensors first",
+      };
+      return inline(why[source] || "fix the controller inputs first");
+    }
+    try {
+      const d = await this.api.saveDesign({ name, vehicle: this.vehicle, params: this.lastParams, controller });
+      this.compare.add(d.id);
+      await this.refreshDesigns();
+      this.scheduleUpdate(); // the URL follows: the comparison now holds the design
+    } catch (err) {
+      this.showError(err, inline);
+    }
+  }
+
+  /**
+   * Put a saved design's vehicle and parameters on screen, with the design in the comparison.
+   * @param {string} id
+   * @returns {Promise<boolean>} whether the design was found (a missing one is not an error here: the caller says so)
+   */
+  async loadDesign(id) {
+    let d;
+    try {
+      d = await this.api.design(id);
+    } catch (err) {
+      if (!(err instanceof ApiError && err.status === 404)) this.showError(err);
+      return false;
+    }
+    this.setVehicle(d.vehicle);
+    this.v.params.reset(d.vehicle);
+    this.v.params.set(d.vehicle, d.params);
+    this.compare.add(d.id);
+    await this.refreshDesigns();
+    await this.update(); // writes the URL: later edits survive a reload
+    this.v.page.showBanner(`Loaded design "${d.name}" (${d.vehicle}, ${labelOf(d.controller.kind)})`, "info");
+    return true;
+  }
+
+  /**
+   * Delete a saved design.
+   * @param {string} id
+   */
+  async deleteDesign(id) {
+    try {
+      await this.api.deleteDesign(id);
+      this.compare.delete(id);
+      await this.refreshDesigns();
+      this.writeUrl(); // the link no longer names the deleted design
+      this.scheduleUpdate();
+    } catch (err) {
+      this.showError(err);
+    }
+  }
+
+  /**
+   * Offer the last step responses as a file.
+   * @param {"csv"|"json"} format
+   */
+  async exportStep(format) {
+    const rs = this.lastStep;
+    if (!rs.length) return;
+    const name = `suspension-step-${this.vehicle}`;
+    const specs = this.v.specs.read();
+    try {
+      // the plots hold decimated series: the files get every sample, asked for again
+      const full = await fullResults(this.api, this.vehicle, specs, rs);
+      if (format === "csv") this.v.designs.download(`${name}.csv`, stepCsv(full), "text/csv");
+      else
+        this.v.designs.download(
+          `${name}.json`,
+          stepJson({ vehicle: this.vehicle, specs, results: full }),
+          "application/json",
+        );
+    } catch (err) {
+      this.showError(err);
+    }
+  }
+
+  /**
+   * Download a saved design as code (one file, or the C header and source).
+   * @param {string} id
+   * @param {"python"|"matlab"|"c"|"json"} format
+   */
+  async exportDesign(id, format) {
+    const view = this.v.designs;
+    view.showSaveError(null);
+    try {
+      const ans = await this.api.exportDesign(id, format);
+      for (const f of ans.files) view.download(f.name, f.text, f.media_type);
+    } catch (err) {
+      this.showError(err, (msg) => view.showSaveError(msg));
+    }
+  }
+
+  // --- URL state, vehicle and tabs -----------------------------------------------------------
+
+  /** Keep what is on screen in the URL: inputs, comparison, tab, GA settings and finished runs. */
+  writeUrl() {
+    const c = this.v.controllers.values();
+    this.url.write({
+      vehicle: this.vehicle,
+      params: this.lastParams,
+      specs: this.v.specs.values(),
+      fsfbMode: c.fsfbMode,
+      fsfbMethod: c.fsfbMethod,
+      poles: c.poles,
+      q: c.q,
+      r: c.r,
+      gaRuns: this.ga.finishedIds(),
+      compare: [...this.compare],
+      tab: this.v.tabs.current(),
+      ga: this.v.ga.values(),
+    });
+  }
+
+  /**
+   * Put a state read from the URL on screen.
+   * @param {import("./state.js").ScreenState} st
+   * @returns {Promise<string[]>} what of it could not be shown, in words (empty: all of it)
+   */
+  async applyState(st) {
+    const notes = [];
+    if (st.vehicle !== undefined && !VEHICLES.includes(st.vehicle)) notes.push(`The link names no known vehicle`);
+    this.setVehicle(VEHICLES.includes(st.vehicle) ? st.vehicle : DEFAULT_VEHICLE);
+    this.v.params.set(this.vehicle, st.params || {});
+    this.v.specs.set(st.specs || {});
+    const c = this.v.controllers;
+    c.set({ fsfbMode: st.fsfbMode, fsfbMethod: st.fsfbMethod, poles: st.poles, q: st.q, r: st.r });
+    c.allowPaperPoles(this.current.paperPoles);
+    if (st.ga) this.v.ga.set(st.ga);
+    const known = new Set(this.designs.map((d) => d.id));
+    const gone = (st.compare || []).filter((id) => !known.has(id));
+    for (const id of st.compare || []) if (known.has(id)) this.compare.add(id);
+    if (gone.length) {
+      notes.push(`${gone.length} saved design${gone.length > 1 ? "s" : ""} of the link no longer exist`);
+    }
+    this.v.designs.showDesigns(this.designs, this.compare);
+    if (st.gaRuns?.length) {
+      const missing = await this.ga.restore(st.gaRuns);
+      if (missing.length)
+        notes.push(`${missing.length} GA run${missing.length > 1 ? "s" : ""} of the link were not found`);
+    }
+    if (st.tab && this.v.tabs.has(st.tab)) this.showTab(st.tab);
+    return notes;
   }
 
   /**
@@ -424,7 +650,7 @@ export class Controller {
     }
     c.allowPaperPoles(veh.paperPoles);
     this.ga.setVehicle(name); // its own GA runs and result, never the other vehicle's
-    this.ofb.setVehicle(name);
+    if (this.sensors?.[name]) this.v.outputFeedback.setCatalog(this.sensors[name]);
   }
 
   /** Drop the shown results (another vehicle's) until the next update answers. */
@@ -442,6 +668,6 @@ export class Controller {
     this.v.tabs.show(name);
     this.writeUrl();
     if (name === "road") this.scheduleUpdate();
-    if (name === "pareto") this.pareto.refreshReferences();
+    if (name === "tradeoff") this.pareto.refreshReferences();
   }
 }

@@ -2,9 +2,9 @@
 // per study (two for comfort: passive and the chosen controller) and hands
 // the answers to the view.
 
-import { controllerKinds, isOutputFeedback, labelOf, parseNumbers } from "./util.js";
+import { labelOf, parseNumbers } from "./util.js";
 import { vehicle } from "./vehicles.js";
-import { outputFeedbackLabel } from "./views/output_feedback.js";
+import { OUTPUT_FEEDBACK_KINDS } from "./views/output_feedback.js";
 
 /**
  * @typedef {object} StudyContext what the studies run on: the design panel's current state
@@ -28,10 +28,6 @@ export class Studies {
     this.view = view;
     this.context = context;
     this.onError = onError;
-    // the studies are of state feedback (output feedback: the loop study, over every designed
-    // controller); the tab opens on the first designed one, the passive truck has none
-    const kinds = controllerKinds("state_feedback");
-    view.setControllers(kinds, kinds.find((k) => k.key !== "passive")?.key);
     view.bindRun((study) => this.run(study));
   }
 
@@ -59,7 +55,7 @@ export class Studies {
     const kind = inputs.controller;
     const c = ctx.controllers[kind];
     if (!c) {
-      throw new Error(kind === "ga_lqr" ? "run a GA on this vehicle first" : `no ${labelOf(kind)} design: check its inputs`);
+      throw new Error(kind === "ga_lqr" ? "run a GA on this vehicle first" : `no ${kind} design: check its inputs`);
     }
     return { ctx, controller: c, base: { vehicle: ctx.vehicle, params: ctx.params, controller: c } };
   }
@@ -78,7 +74,7 @@ export class Studies {
     const controllers = {};
     // road -> output responses are of state feedback; output feedback is in the loop study
     for (const [k, c] of Object.entries(ctx.controllers)) {
-      if (k !== "passive" && !isOutputFeedback(c.kind)) controllers[k] = c;
+      if (k !== "passive" && !OUTPUT_FEEDBACK_KINDS.has(c.kind)) controllers[k] = c;
     }
     this.view.showFrequency(
       await this.api.analysis("frequency", { vehicle: ctx.vehicle, params: ctx.params, controllers }),
@@ -165,7 +161,7 @@ export class Studies {
     const controllers = {};
     for (const [k, c] of Object.entries(ctx.controllers)) {
       if (k === "passive") continue;
-      const label = isOutputFeedback(c.kind) ? outputFeedbackLabel(c) : labelOf(k);
+      const label = c.kind === "discrete" ? `LQG ${c.sample_rate_hz} Hz` : c.kind === "lqg" ? "LQG" : labelOf(k);
       controllers[label] = c;
     }
     if (!Object.keys(controllers).length) throw new Error("design a controller first");

@@ -1,0 +1,64 @@
+"""ARCHITECTURE.md "One concept, one place": the rows a grep or an import can check."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _code(path: Path) -> str:
+    """The source without comments and docstring examples (``>>>`` lines)."""
+    lines = path.read_text().splitlines()
+    return "\n".join(ln for ln in lines if not ln.lstrip().startswith(("#", ">>>", "...")))
+
+
+def _hits(pattern: str, allowed: set[str]) -> list[str]:
+    rx = re.compile(pattern)
+    out = []
+    for path in sorted((ROOT / "core").rglob("*.py")):
+        rel = str(path.relative_to(ROOT))
+        if rel not in allowed and rx.search(_code(path)):
+            out.append(rel)
+    return out
+
+
+def test_the_closed_loop_matrix_is_formed_in_one_place() -> None:
+    # the LQG's augmented controller (A + B_u Ku) is another matrix; the exported
+    # python-control script cannot import the engine
+    assert _hits(r"\.A\s*-\s*\w+\.B_u\s*@", {"core/models/loop.py"}) == []
+
+
+def test_stability_is_decided_in_one_place() -> None:
+    # a bare "real < 0" ignores the margin of core.numerics.stability; the Nyquist search
+    # (margins) tests a real part that is not a pole's, the compiled root-locus loop
+    # and the exported script cannot call the engine
+    allowed = {
+        "core/numerics/stability.py",
+        "core/output_feedback/margins.py",
+        "core/numerics/root_locus_lqr.py",
+        "core/exports/python.py",
+    }
+    assert _hits(r"\.real\s*<\s*0", allowed) == []
+
+
+def test_one_generation_loop() -> None:
+    # core.optimisation.generations.drive is the one loop of every optimiser in core
+    assert _hits(r"for\s+\w+\s+in\s+range\(\s*\w*\.?generations", set()) == []
+
+
+def test_controller_kinds_are_listed_in_one_place() -> None:
+    from core.design.kinds import CONTROLLER_KINDS
+
+    labels = [k.label for k in CONTROLLER_KINDS]
+    assert len(set(labels)) == len(labels)
+    # no other module of core spells a kind's label as a string of its own
+    allowed = {
+        "core/design/kinds.py",
+        "core/design/feasibility.py",  # a docstring
+        "core/optimisation/ga/config.py",  # a docstring
+        "core/studies/paper_tables.py",  # the paper's row names, printed beside ours
+    }
+    hits = _hits(r"[\"']GA-LQR[\"']", allowed)
+    assert hits == []
