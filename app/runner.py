@@ -58,6 +58,7 @@ from app.executors import ExecutorLostError, is_killed_worker, make_executor
 from app.job_status import JobStatus
 from app.kinds import DEFAULT_KIND, JobKind, UnknownKindError, get_kind
 from app.store import LeaseLostError, Store, StoreError
+from core.optimisation import GenerationLoop
 
 __all__ = [
     "JobNotResumableError",
@@ -71,6 +72,10 @@ __all__ = [
 log = logging.getLogger("suspension_studio.runner")
 
 T = TypeVar("T")
+
+
+#: The loop's stop reason when the server stops: the job stays resumable (interrupted).
+_SERVER_STOPPED = "server stopped"
 
 
 class QueueFullError(RuntimeError):
@@ -513,32 +518,34 @@ class JobRunner:
                 self.store.set_status, job_id, JobStatus.running, **fence
             ):
                 raise LeaseLostError(job_id)
-            t0 = time.monotonic()
             limit = kind.time_limit_s(config)
-            own_limit = math.inf if limit is None else limit
-            if state is None:
-                nxt, summary, reason = await self._call(kind.initial, cfg_json)
+            # the one generation loop (core.optimisation.generations): this runner only
+            # awaits each generation in the executor and stores it before the next
+            loop: GenerationLoop[dict[str, Any], dict[str, Any]] = GenerationLoop(
+                state=state,
+                checks=(
+                    lambda: "cancelled" if live.cancel else None,
+                    lambda: _SERVER_STOPPED if live.stop else None,
+                ),
+                limits=(
+                    (math.inf if limit is None else limit, "time_limit"),
+                    (self.max_job_seconds, "max_job_seconds"),
+                ),
+            )
+            while (what := loop.next()) is not None:
+                if what == "start":
+                    nxt, summary, why = await self._call(kind.initial, cfg_json)
+                else:
+                    nxt, summary, why = await self._call(kind.step, cfg_json, loop.state)
                 await self._record(job_id, summary, nxt, live)
-                state, last = nxt, summary  # only what is stored counts
-            while reason is None:
-                if live.cancel:
-                    reason = "cancelled"
-                    break
-                if live.stop:
-                    status, reason = JobStatus.interrupted, "server stopped"
-                    return
-                elapsed = time.monotonic() - t0
-                if elapsed > own_limit:
-                    reason = "time_limit"
-                    break
-                if elapsed > self.max_job_seconds:
-                    reason = "max_job_seconds"
-                    break
-                nxt, summary, reason = await self._call(kind.step, cfg_json, state)
-                await self._record(job_id, summary, nxt, live)
-                state, last = nxt, summary
+                loop.done(nxt, summary, why)  # only what is stored counts
+                last = summary
+            reason = loop.reason
+            if reason == _SERVER_STOPPED:
+                status = JobStatus.interrupted
+                return
             status = JobStatus.cancelled if reason == "cancelled" else JobStatus.done
-            self._mean_job_s = 0.8 * self._mean_job_s + 0.2 * (time.monotonic() - t0)
+            self._mean_job_s = 0.8 * self._mean_job_s + 0.2 * loop.seconds
         except asyncio.CancelledError:
             if live.lost:
                 pass

@@ -10,6 +10,16 @@ from __future__ import annotations
 
 from core.optimisation import ga, nsga2, pareto
 from core.optimisation.chunking import RowsEvaluator, concat_rows, split_rows
-from core.optimisation.generations import Driven, drive
+from core.optimisation.generations import Driven, GenerationLoop, drive
 
-__all__ = ["Driven", "RowsEvaluator", "concat_rows", "drive", "ga", "nsga2", "pareto", "split_rows"]
+__all__ = [
+    "Driven",
+    "GenerationLoop",
+    "RowsEvaluator",
+    "concat_rows",
+    "drive",
+    "ga",
+    "nsga2",
+    "pareto",
+    "split_rows",
+]

@@ -44,8 +44,12 @@ def test_stability_is_decided_in_one_place() -> None:
 
 
 def test_one_generation_loop() -> None:
-    # core.optimisation.generations.drive is the one loop of every optimiser in core
+    # core.optimisation.generations.GenerationLoop is the one loop of every optimiser:
+    # drive() runs it in core, the service's job runner awaits its generations
     assert _hits(r"for\s+\w+\s+in\s+range\(\s*\w*\.?generations", set()) == []
+    runner = (ROOT / "app" / "runner.py").read_text()
+    assert "GenerationLoop(" in runner
+    assert "while reason is None" not in runner and "elapsed > " not in runner
 
 
 def test_controller_kinds_are_listed_in_one_place() -> None:
