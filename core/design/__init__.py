@@ -74,7 +74,6 @@ from core.design.modal import (
 from core.design.spec_check import (
     SPEC_METRICS,
     SpecCheck,
-    SpecScenario,
     SpecViolation,
     check_design,
     check_specs,
@@ -115,7 +114,6 @@ __all__ = [
     "SensorChoice",
     "SpecCheck",
     "SpecPlacement",
-    "SpecScenario",
     "SpecViolation",
     "StaticOutputSpec",
     "Weight",

@@ -38,16 +38,14 @@ from core.base.memo import LRU, digest
 from core.design.feasibility import Feasibility, FeasibilityIssue, assess, closed_loop_conditioning
 from core.models.loop import closed_loop_matrix, stack_closed_loops
 from core.models.model import StateSpaceModel
-from core.models.params import CostWeights, DesignSpecs, StepRoad, TimeGrid
-from core.models.roads import Road
+from core.models.params import CostWeights, DesignSpecs, StepRoad
 from core.models.vehicles import vehicle as vehicle_of_name
 from core.simulation.evaluation import SINGLE_LOOP_PATH, evaluate, evaluate_columns, finite_or_none
-from core.simulation.scenario import vehicle_scenario
+from core.simulation.scenario import Scenario, vehicle_scenario
 
 __all__ = [
     "SPEC_METRICS",
     "SpecCheck",
-    "SpecScenario",
     "SpecViolation",
     "check_design",
     "check_specs",
@@ -73,57 +71,37 @@ SPEC_METRICS: dict[str, tuple[str, str, str, str]] = {
 }
 
 
-@dataclass(frozen=True)
-class SpecScenario:
-    """A road and a grid a group of specs is judged on."""
-
-    name: str  # "step" | "comfort"
-    road: Road
-    grid: TimeGrid
-    description: str
-
-    def to_json(self) -> dict[str, object]:
-        """Name, description, road and grid."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "road": self.road.model_dump(),
-            "duration_s": self.grid.duration_s,
-            "dt_s": self.grid.dt_s,
-        }
-
-
-def spec_scenarios(vehicle: str) -> dict[str, SpecScenario]:
+def spec_scenarios(vehicle: str) -> dict[str, Scenario]:
     """The step and comfort scenarios of ``vehicle`` (see the module docstring)."""
     return dict(_spec_scenarios(vehicle))
 
 
 @lru_cache(maxsize=16)
-def _spec_scenarios(vehicle: str) -> dict[str, SpecScenario]:
+def _spec_scenarios(vehicle: str) -> dict[str, Scenario]:
     """:func:`spec_scenarios`, built once per vehicle (a response reads them four times)."""
     v = vehicle_of_name(vehicle)
-    step = SpecScenario(
-        "step",
-        StepRoad(amplitude_m=1.0),
-        v.step_grid,
-        f"1 m road step, {v.step_grid.duration_s:g} s on {v.step_grid.dt_s * 1e3:g} ms",
+    step = Scenario(
+        name="step",
+        road=StepRoad(amplitude_m=1.0),
+        grid=v.step_grid,
+        description=f"1 m road step, {v.step_grid.duration_s:g} s on {v.step_grid.dt_s * 1e3:g} ms",
     )
     ga = vehicle_scenario(vehicle)
     if ga.kind == "step":
-        comfort = SpecScenario(
-            "comfort",
-            StepRoad(amplitude_m=ga.comfort_amplitude_m),
-            ga.grid,
-            f"{ga.comfort_amplitude_m * 100:g} cm road step, {ga.duration_s:g} s "
+        comfort = Scenario(
+            name="comfort",
+            road=StepRoad(amplitude_m=ga.comfort_amplitude_m),
+            grid=ga.grid,
+            description=f"{ga.comfort_amplitude_m * 100:g} cm road step, {ga.duration_s:g} s "
             f"on {ga.dt_s * 1e3:g} ms (the GA's F1 and F2)",
         )
     else:
-        comfort = SpecScenario(
-            "comfort",
-            ga.road,
-            ga.grid,
-            f"the paper's bump road ({ga.road.n_bumps} bumps of {ga.road.height_m:g} m), "
-            f"{ga.duration_s:g} s on {ga.dt_s * 1e3:g} ms",
+        comfort = Scenario(
+            name="comfort",
+            road=ga.road,
+            grid=ga.grid,
+            description=f"the paper's bump road ({ga.road.n_bumps} bumps of "
+            f"{ga.road.height_m:g} m), {ga.duration_s:g} s on {ga.dt_s * 1e3:g} ms",
         )
     return {"step": step, "comfort": comfort}
 
@@ -155,7 +133,7 @@ class SpecCheck:
     feasibility : Feasibility
     step_metrics, comfort_metrics : dict
         Every kernel metric on the two scenarios.
-    scenarios : dict of str to SpecScenario
+    scenarios : dict of str to Scenario
     """
 
     achieved: dict[str, float | None]
@@ -163,7 +141,7 @@ class SpecCheck:
     feasibility: Feasibility
     step_metrics: dict[str, float | None]
     comfort_metrics: dict[str, float | None]
-    scenarios: dict[str, SpecScenario]
+    scenarios: dict[str, Scenario]
 
     @property
     def meets_specs(self) -> bool:

@@ -40,6 +40,7 @@ from core.output_feedback.loop_metrics import scenario_metrics
 from core.output_feedback.lqg import OutputFeedback
 from core.output_feedback.noisy_response import noisy_loop_response
 from core.simulation.evaluation import dc_gain
+from core.simulation.scenario import Scenario
 
 __all__ = [
     "FORMAT_VERSION",
@@ -109,15 +110,6 @@ class ControllerMatrices:
             raise ExportError("a discrete controller needs its sample time dt")
         Bu = np.zeros((Ac.shape[0], 1)) if self.Bu is None else self.Bu
         return SampledLaw(Ac, Bc, Cc, Dc, Bu, self.dt, self.delay_samples)
-
-
-@dataclass(frozen=True, eq=False)
-class Scenario:
-    """What a design is simulated on: road, grid and sensor-noise seed."""
-
-    road: Road
-    grid: TimeGrid
-    noise_seed: int | None = 0
 
 
 @dataclass(frozen=True, eq=False)

@@ -68,6 +68,7 @@ from core.simulation.response import (
 from core.simulation.scenario import (
     GAScenario,
     RoadSpec,
+    Scenario,
     ScenarioSpec,
     vehicle_scenario,
 )
@@ -90,6 +91,7 @@ __all__ = [
     "MetricInfo",
     "Response",
     "RoadSpec",
+    "Scenario",
     "ScenarioSpec",
     "Signal",
     "SimStats",

@@ -1,6 +1,8 @@
 """Scenarios: what a design is simulated on (a road and a time grid).
 
-:class:`ScenarioSpec` is a simulation's scenario (any road, the vehicle's
+:class:`Scenario` is a resolved one (a road, a grid, a sensor-noise seed, and a
+name where it has one: the spec check's "step" and "comfort", an export's);
+:class:`ScenarioSpec` is a simulation request's scenario (any road, the vehicle's
 default grid where none is given); :class:`GAScenario` is the scenario on
 which an optimiser judges the fitness terms of a candidate, and
 :func:`vehicle_scenario` a vehicle's documented default of it (also the
@@ -9,6 +11,7 @@ comfort scenario of the spec check).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -27,10 +30,11 @@ from core.models.params import (
     grid_points,
 )
 from core.models.presets import PAPER_BUMP_ROAD
+from core.models.roads import Road
 from core.models.sensors import DEFAULT_NOISE_SEED
 from core.models.vehicles import Vehicle, vehicle
 
-__all__ = ["GAScenario", "RoadSpec", "ScenarioSpec", "vehicle_scenario"]
+__all__ = ["GAScenario", "RoadSpec", "Scenario", "ScenarioSpec", "vehicle_scenario"]
 
 RoadSpec = Annotated[
     StepRoadTagged | BumpRoadTagged | HalfCosineBumpTagged | ISO8608RoadTagged,
@@ -40,6 +44,37 @@ RoadSpec = Annotated[
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved scenario: a road, a time grid and a sensor-noise seed, named where it is.
+
+    Attributes
+    ----------
+    road : StepRoad | BumpRoad | HalfCosineBump | ISO8608Road
+    grid : TimeGrid
+    noise_seed : int or None
+        Seed of the sensor noise of an output-feedback controller (None: none).
+    name, description : str
+        For a named scenario (the spec check's ``"step"`` and ``"comfort"``).
+    """
+
+    road: Road
+    grid: TimeGrid
+    noise_seed: int | None = 0
+    name: str = ""
+    description: str = ""
+
+    def to_json(self) -> dict[str, object]:
+        """Name, description, road and grid."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "road": self.road.model_dump(),
+            "duration_s": self.grid.duration_s,
+            "dt_s": self.grid.dt_s,
+        }
 
 
 class _Frozen(BaseModel):
