@@ -54,7 +54,7 @@ nav:
       - The dashboard: guide/index.md
       - Design and compare: guide/design.md
       - GA-LQR: guide/ga.md
-      - Trade-off (NSGA-II): guide/tradeoff.md
+      - Pareto design (NSGA-II): guide/pareto.md
       - Analysis: guide/analysis.md
       - Output feedback and discrete time: guide/output-feedback.md
       - Saved designs and exports: guide/designs.md

@@ -94,6 +94,14 @@ export class ApiClient {
     return this.request("GET", "/api/metrics");
   }
 
+  /**
+   * GET /api/controller-kinds: every controller kind (key, label, colour, family, description) in page order.
+   * @returns {Promise<{kinds: import("./util.js").ControllerKind[]}>}
+   */
+  controllerKinds() {
+    return this.request("GET", "/api/controller-kinds");
+  }
+
   /** GET /api/presets: parameter sets, fields with units and limits, state names. */
   presets() {
     return this.request("GET", "/api/presets");

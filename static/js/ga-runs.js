@@ -1,11 +1,12 @@
-// GA-LQR runs: start jobs (several at once, within the server's queue limit),
-// follow each stream generation by generation, cancel, restore finished runs
-// by job id, and say which run is each vehicle's GA-LQR. The panel and the
-// convergence plot show the current vehicle's runs only.
+// GA-LQR runs: the job the panel's settings ask for, start jobs (several at
+// once, within the server's queue limit), follow each stream generation by
+// generation, cancel, restore finished runs by job id, and say which run is
+// each vehicle's GA-LQR. The panel and the convergence plot show the current
+// vehicle's runs only.
 
 import { ApiError } from "./api.js";
 import { GAStream } from "./stream.js";
-import { RUN_COLORS } from "./util.js";
+import { labelOf, RUN_COLORS } from "./util.js";
 
 /** Job states of a run still computing. */
 const LIVE = new Set(["queued", "running", "cancelling"]);
@@ -37,10 +38,12 @@ export class GARuns {
   /**
    * @param {{api: import("./api.js").ApiClient, panel: import("./views/ga.js").GAView,
    *   plot: import("./views/convergence.js").ConvergenceView}} parts
-   * @param {{config: () => ({cfg: object, label: string}|null), label: (vehicle: string, seed: number) => string,
+   * @param {{vehicle: () => import("./vehicles.js").Vehicle, params: () => {values: Record<string, number>, ok: boolean},
+   *   specs: () => Record<string, number>|null, onConfig: () => void, label: (vehicle: string, seed: number) => string,
    *   title: (vehicle: string) => string, onStart: () => void, onFinished: (run: Run) => void,
    *   onError: (err: Error) => void}} hooks
-   *   `config` gives the job to start (null when an input is bad), `label` a run's name, `title` a vehicle's name,
+   *   `vehicle`, `params` and `specs` give the page's vehicle and inputs (read when a job is asked for, errors shown
+   *   inline), `onConfig` runs before they are read, `label` gives a run's name, `title` a vehicle's name,
    *   `onStart` runs once the job exists, `onFinished` when a run ends done or cancelled, `onError` for problems
    *   no field can show
    */
@@ -99,12 +102,40 @@ export class GARuns {
    * @returns {string}
    */
   static nameOf(run) {
-    return `GA-LQR (${run.label}${run.status === "cancelled" ? ", cancelled" : ""})`;
+    return `${labelOf("ga_lqr")} (${run.label}${run.status === "cancelled" ? ", cancelled" : ""})`;
+  }
+
+  /**
+   * The job the panel's settings ask for on the current vehicle, with its parameters and the Specs panel's
+   * constraints (F1-F5).
+   * @returns {{cfg: object, label: string}|null} null when an input is bad (shown inline)
+   */
+  config() {
+    this.hooks.onConfig();
+    const { values, ok } = this.panel.read();
+    if (!ok) return null;
+    const { values: params, ok: paramsOk } = this.hooks.params();
+    if (!paramsOk) return null;
+    const veh = this.hooks.vehicle();
+    const cfg = {
+      vehicle: veh.name,
+      population: Math.round(values.population),
+      generations: Math.round(values.generations),
+      elite_fraction: values.elite_fraction,
+      crossover_fraction: values.crossover_fraction,
+      mutation_fraction: values.mutation_fraction,
+      seed: Math.round(values.seed),
+    };
+    const specs = this.hooks.specs();
+    if (!specs) return null;
+    cfg.specs = specs; // the run's constraints follow the Specs panel (F1-F5)
+    cfg[veh.presetKey] = params;
+    return { cfg, label: `${veh.short} seed ${cfg.seed}` };
   }
 
   /** Start a job from the panel's settings and follow it; other runs go on. */
   async start() {
-    const job = this.hooks.config();
+    const job = this.config();
     if (!job) return;
     const { cfg, label } = job;
     let answer;

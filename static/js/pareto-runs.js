@@ -1,12 +1,11 @@
-// Multi-objective (NSGA-II) runs of the Trade-off tab: start a job, follow its
+// Multi-objective (NSGA-II) runs of the Pareto tab: start a job, follow its
 // stream generation by generation into the front and hypervolume plots, put
 // the reference designs on the same axes, pick a front point as a design and
 // save it with its provenance (job, generation, index).
 
 import { ApiError } from "./api.js";
 import { GAStream } from "./stream.js";
-import { labelOf } from "./util.js";
-import { OUTPUT_FEEDBACK_KINDS } from "./views/output_feedback.js";
+import { isOutputFeedback, labelOf } from "./util.js";
 
 /** Saved designs drawn as references at most (the evaluate route takes 32 designs). */
 const MAX_SAVED = 28;
@@ -38,10 +37,10 @@ const DRAW_EVERY_MS = 100;
  * @property {Array<{id: string, name: string, vehicle: string, controller: {kind: string}}>} designs saved designs
  */
 
-/** The Trade-off tab's runs. */
+/** The Pareto tab's runs. */
 export class ParetoRuns {
   /**
-   * @param {{api: import("./api.js").ApiClient, view: import("./views/tradeoff.js").TradeoffView}} parts
+   * @param {{api: import("./api.js").ApiClient, view: import("./views/pareto.js").ParetoView}} parts
    * @param {{context: () => Context, onPick: (entry: {kind: string, label: string, controller: object, vehicle: string}) => void,
    *   onSaved: (design: object) => void, onError: (err: Error) => void}} hooks
    *   `onPick` gets the picked point as a comparison entry, `onSaved` the saved design
@@ -139,7 +138,7 @@ export class ParetoRuns {
     this.picked = null;
     this.seen = [];
     this.view.setRunning(true, cfg.generations);
-    this.view.setStatus(`job ${answer.id.slice(0, 8)} ${answer.status}`);
+    this.view.setStatus(`Pareto front: job ${answer.id.slice(0, 8)} ${answer.status}`);
     this.view.showHypervolume([], [], []);
     this.refreshReferences();
     this.#watch(this.run);
@@ -172,7 +171,7 @@ export class ParetoRuns {
         }
         this.view.setRunning(false);
         const why = `${t.stop_reason ? ` (${t.stop_reason})` : ""}${t.error ? `: ${t.error}` : ""}`;
-        this.view.setStatus(`${t.status}${why}; click a point of the front to make it a design`);
+        this.view.setStatus(`Pareto front: run ${t.status}${why}; click a point of the front to make it a design`);
       },
     });
   }
@@ -188,7 +187,7 @@ export class ParetoRuns {
     this.view.showHypervolume(run.gens, run.hv, run.fhv);
     this.view.setProgress(s.generation);
     this.view.setStatus(
-      `generation ${s.generation} / ${run.total}: ${s.front.length} designs on the front, ` +
+      `Pareto front at generation ${s.generation} / ${run.total}: ${s.front.length} designs, ` +
         `${s.n_feasible} of ${s.population_size} feasible`,
     );
   }
@@ -289,10 +288,10 @@ export class ParetoRuns {
     // the front is of state-feedback gains on the kernel: output-feedback designs (LQG,
     // discrete) are not measured on it (the API refuses them)
     const entries = Object.entries(ctx.controllers)
-      .filter(([, controller]) => !OUTPUT_FEEDBACK_KINDS.has(controller.kind))
+      .filter(([, controller]) => !isOutputFeedback(controller.kind))
       .map(([kind, controller]) => ({ label: labelOf(kind), kind, controller }));
     const saved = ctx.designs
-      .filter((d) => d.vehicle === problem.vehicle && !OUTPUT_FEEDBACK_KINDS.has(d.controller_spec?.kind))
+      .filter((d) => d.vehicle === problem.vehicle && !isOutputFeedback(d.controller_spec?.kind))
       .slice(0, MAX_SAVED);
     for (const d of saved) {
       entries.push({

@@ -456,7 +456,7 @@ export function plotGA(el, runs, title = "") {
     margin: { l: 70, r: 10, t: narrow ? 56 : 40, b: 45 },
     // on a phone the title takes two lines and the legend goes below the plot
     title: {
-      text: `GA-LQR runs:${narrow ? "<br>" : " "}${title}${runs.length ? "" : " (none yet)"}`,
+      text: `${labelOf("ga_lqr")} runs:${narrow ? "<br>" : " "}${title}${runs.length ? "" : " (none yet)"}`,
       x: 0,
       xref: "paper",
     },
@@ -1164,7 +1164,7 @@ export function plotNyquist(el, loops) {
   for (const [label, l] of Object.entries(loops)) {
     if (!l.margins) continue;
     const b = l.margins.bode;
-    const color = colorOf(label);
+    const color = colorOf(l.kind);
     data.push({
       x: b.re,
       y: b.im,

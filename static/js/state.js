@@ -46,6 +46,9 @@ export function decodeState(text) {
  * @property {Record<string, number>} [ga] the GA panel's settings (population, generations, seed, ...)
  */
 
+/** Tab names older links may hold, and the tab each is now. */
+const TAB_ALIASES = new Map([["tradeoff", "pareto"]]);
+
 const str = (v) => (typeof v === "string" ? v : undefined);
 const obj = (v) => (v && typeof v === "object" && !Array.isArray(v) ? v : undefined);
 const strs = (v) => (Array.isArray(v) ? v.filter((x) => typeof x === "string") : undefined);
@@ -89,7 +92,7 @@ export class UrlState {
         // older links kept one job per vehicle ({vehicle: id}): those are runs too
         gaRuns: strs(st.gr) ?? strs(Object.values(obj(st.ga) || {})),
         compare: strs(st.c),
-        tab: str(st.t),
+        tab: TAB_ALIASES.get(st.t) ?? str(st.t),
         ga: obj(st.g),
       },
     };

@@ -2,9 +2,9 @@
 // per study (two for comfort: passive and the chosen controller) and hands
 // the answers to the view.
 
-import { labelOf, parseNumbers } from "./util.js";
+import { isOutputFeedback, labelOf, parseNumbers } from "./util.js";
 import { vehicle } from "./vehicles.js";
-import { OUTPUT_FEEDBACK_KINDS } from "./views/output_feedback.js";
+import { outputFeedbackLabel } from "./views/output_feedback.js";
 
 /**
  * @typedef {object} StudyContext what the studies run on: the design panel's current state
@@ -20,14 +20,17 @@ import { OUTPUT_FEEDBACK_KINDS } from "./views/output_feedback.js";
 export class Studies {
   /**
    * @param {{api: import("./api.js").ApiClient, view: import("./views/analysis.js").AnalysisView,
-   *   context: () => StudyContext, onError: (msg: string) => void}} parts
-   *   `onError` shows a problem of a study that has no error line of its own
+   *   kinds: import("./util.js").ControllerKind[], context: () => StudyContext, onError: (msg: string) => void}} parts
+   *   `kinds` are the controllers the tab offers (the design panel's state-feedback ones), `onError` shows a
+   *   problem of a study that has no error line of its own
    */
-  constructor({ api, view, context, onError }) {
+  constructor({ api, view, kinds, context, onError }) {
     this.api = api;
     this.view = view;
     this.context = context;
     this.onError = onError;
+    // the tab opens on a designed controller: the passive truck has none
+    view.setControllers(kinds, kinds.find((k) => k.key !== "passive")?.key);
     view.bindRun((study) => this.run(study));
   }
 
@@ -55,7 +58,9 @@ export class Studies {
     const kind = inputs.controller;
     const c = ctx.controllers[kind];
     if (!c) {
-      throw new Error(kind === "ga_lqr" ? "run a GA on this vehicle first" : `no ${kind} design: check its inputs`);
+      throw new Error(
+        kind === "ga_lqr" ? "run a GA on this vehicle first" : `no ${labelOf(kind)} design: check its inputs`,
+      );
     }
     return { ctx, controller: c, base: { vehicle: ctx.vehicle, params: ctx.params, controller: c } };
   }
@@ -74,7 +79,7 @@ export class Studies {
     const controllers = {};
     // road -> output responses are of state feedback; output feedback is in the loop study
     for (const [k, c] of Object.entries(ctx.controllers)) {
-      if (k !== "passive" && !OUTPUT_FEEDBACK_KINDS.has(c.kind)) controllers[k] = c;
+      if (k !== "passive" && !isOutputFeedback(c.kind)) controllers[k] = c;
     }
     this.view.showFrequency(
       await this.api.analysis("frequency", { vehicle: ctx.vehicle, params: ctx.params, controllers }),
@@ -161,7 +166,7 @@ export class Studies {
     const controllers = {};
     for (const [k, c] of Object.entries(ctx.controllers)) {
       if (k === "passive") continue;
-      const label = c.kind === "discrete" ? `LQG ${c.sample_rate_hz} Hz` : c.kind === "lqg" ? "LQG" : labelOf(k);
+      const label = isOutputFeedback(c.kind) ? outputFeedbackLabel(c) : labelOf(k);
       controllers[label] = c;
     }
     if (!Object.keys(controllers).length) throw new Error("design a controller first");

@@ -1,8 +1,8 @@
 // Shared helpers of the dashboard, in one place: number formatting, input
-// parsing, the plot theme and colours, and the table builder. No state, no
-// API calls, no element lookups.
+// parsing, the plot theme and colours, and the table builder. No API calls
+// and no element lookups; the only state is what the API said at start (the
+// metric registry and the controller kinds: their labels, colours, families).
 
-/** Display names of the controller kinds. */
 /** @type {Record<string, {label: string, unit: string, description: string}>} */
 let METRICS = {};
 
@@ -58,7 +58,47 @@ export function scalesPlots(feasibility) {
   return !feasibility.issues.some((i) => SEVERE.has(i.code));
 }
 
-export const LABELS = { passive: "Passive", fsfb: "FSFB", lqr: "LQR", ga_lqr: "GA-LQR" };
+/**
+ * @typedef {object} ControllerKind one controller kind, as GET /api/controller-kinds lists it
+ * @property {string} key the `kind` of its spec in the API, e.g. "lqr"
+ * @property {string} label its name on the page, e.g. "LQR"
+ * @property {string} colour its line colour (CSS hex)
+ * @property {"state_feedback"|"output_feedback"} family whether it reads the whole state or only sensors
+ * @property {string} description one line for a tooltip
+ */
+
+/** @type {ControllerKind[]} every controller kind, in the order the page lists them */
+let KINDS = [];
+/** @type {Map<string, ControllerKind>} */
+let KIND_BY_KEY = new Map();
+
+/**
+ * Keep the API's controller kinds (GET /api/controller-kinds): every label, colour, family and
+ * list of kinds on the page comes from them.
+ * @param {ControllerKind[]} kinds
+ */
+export function setControllerKinds(kinds) {
+  KINDS = [...(kinds || [])];
+  KIND_BY_KEY = new Map(KINDS.map((k) => [k.key, k]));
+}
+
+/**
+ * The controller kinds in page order, all of them or those of one family.
+ * @param {"state_feedback"|"output_feedback"} [family]
+ * @returns {ControllerKind[]}
+ */
+export function controllerKinds(family) {
+  return family ? KINDS.filter((k) => k.family === family) : [...KINDS];
+}
+
+/**
+ * Whether a controller spec's kind reads only sensors (LQG, static output feedback, discrete LQG).
+ * @param {string|undefined} kind
+ * @returns {boolean}
+ */
+export function isOutputFeedback(kind) {
+  return KIND_BY_KEY.get(kind)?.family === "output_feedback";
+}
 
 /**
  * The display name of a controller kind.
@@ -66,7 +106,7 @@ export const LABELS = { passive: "Passive", fsfb: "FSFB", lqr: "LQR", ga_lqr: "G
  * @returns {string} e.g. "FSFB" (the kind itself when it has no label)
  */
 export function labelOf(kind) {
-  return LABELS[kind] || kind;
+  return KIND_BY_KEY.get(kind)?.label || kind;
 }
 
 /**
@@ -136,7 +176,8 @@ export function parsePoles(text) {
 
 // --- theme ------------------------------------------------------------------
 
-const COLORS = { passive: "#8b949e", fsfb: "#d29922", lqr: "#8250df", ga_lqr: "#1f6feb" };
+/** The line colour of what is not a controller kind of the API (e.g. a point picked on the Pareto front). */
+const OTHER_COLOR = "#0a7ea4";
 
 /** Colours of the GA runs, in the order the runs start. */
 export const RUN_COLORS = ["#1f6feb", "#cf222e", "#1a7f37", "#bf8700", "#8250df", "#0a7ea4"];
@@ -150,7 +191,7 @@ export const SPEC_COLOR = "#cf222e";
  * @returns {string} a CSS colour
  */
 export function colorOf(kind) {
-  return COLORS[kind] || "#0a7ea4";
+  return KIND_BY_KEY.get(kind)?.colour || OTHER_COLOR;
 }
 
 /** The dashes and pole markers of saved designs, in the order they are listed (live designs: solid, "x"). */

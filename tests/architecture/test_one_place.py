@@ -66,3 +66,16 @@ def test_controller_kinds_are_listed_in_one_place() -> None:
     }
     hits = _hits(r"[\"']GA-LQR[\"']", allowed)
     assert hits == []
+
+
+def test_the_dashboard_writes_no_kind_label_or_colour_of_its_own() -> None:
+    # the page reads them from GET /api/controller-kinds (tests/browser/test_controller_kinds.py)
+    from core.design.kinds import CONTROLLER_KINDS
+
+    for path in sorted((ROOT / "static" / "js").rglob("*.js")):
+        code = "\n".join(
+            ln for ln in path.read_text().splitlines() if not ln.lstrip().startswith(("*", "//"))
+        )
+        for k in CONTROLLER_KINDS:
+            assert f'"{k.label}"' not in code, (path.name, k.label)
+            assert f'{k.key}: "#' not in code, (path.name, k.key)

@@ -40,7 +40,7 @@ _OVERFLOW = """(width) => {
   return {scrollWidth: document.documentElement.scrollWidth, out};
 }"""
 
-_TABS = ["step", "poles", "ga", "road", "analysis", "tradeoff"]
+_TABS = ["step", "poles", "ga", "road", "analysis", "pareto"]
 
 
 def _phone(browser: Any, live_server: str) -> Any:

@@ -13,7 +13,7 @@ import {
   plotTornado,
 } from "../plots.js";
 import { fmt, labelOf, metricLabel, metricUnit, table } from "../util.js";
-import { byId } from "./dom.js";
+import { byId, kindOptions } from "./dom.js";
 
 /** The tornado's bars by default (the largest effects); "show all" draws every parameter. */
 const TORNADO_TOP = 15;
@@ -130,6 +130,16 @@ export class AnalysisView {
    */
   setParamLabels(labels) {
     this.paramLabels = labels || {};
+  }
+
+  /**
+   * Offer the controllers the studies can analyse, in the API's order (labels and tooltips from it).
+   * @param {import("../util.js").ControllerKind[]} kinds
+   * @param {string} [selected] the kind chosen at first (default: the first)
+   */
+  setControllers(kinds, selected) {
+    kindOptions(this.inputs.controller, kinds);
+    if (selected) this.inputs.controller.value = selected;
   }
 
   /** @param {(study: string) => void} handler called with the study whose button was pressed */
@@ -267,7 +277,7 @@ export class AnalysisView {
    * @param {number} limit the force limit [N]
    * @param {{kind: string, label: string}} [who] the controller studied
    */
-  showSaturation(s, limit, who = { kind: "lqr", label: "LQR" }) {
+  showSaturation(s, limit, who = { kind: "lqr", label: labelOf("lqr") }) {
     if (s.series) plotSaturation(this.plots.saturation, s, who.label, who.kind);
     const keys = Object.keys(s.linear);
     const rows = keys.map((k) => {

@@ -2,8 +2,7 @@
 // compare / load / delete, and the exports.
 
 import { labelOf } from "../util.js";
-import { byId } from "./dom.js";
-import { OUTPUT_FEEDBACK_LABELS } from "./output_feedback.js";
+import { byId, kindOptions } from "./dom.js";
 
 /** The export formats of a saved design: button text and the API's format. */
 const EXPORTS = [
@@ -27,6 +26,15 @@ export class DesignsView {
     this.onLoad = () => {};
     this.onDelete = () => {};
     this.onExportDesign = () => {};
+  }
+
+  /**
+   * Offer the controllers that can be saved, in the API's order: each kind's label (an output-feedback
+   * one says so) and its description as the tooltip; the first is chosen.
+   * @param {import("../util.js").ControllerKind[]} kinds
+   */
+  setSources(kinds) {
+    kindOptions(this.source, kinds, (k) => (k.family === "output_feedback" ? `${k.label} (output feedback)` : k.label));
   }
 
   /** @param {(id: string, format: "python"|"matlab"|"c"|"json") => void} handler called by a design's export buttons */
@@ -83,7 +91,7 @@ export class DesignsView {
     cb.setAttribute("aria-label", `compare ${d.name}`);
     cb.addEventListener("change", () => this.onCompare(d.id, cb.checked));
     const name = document.createElement("span");
-    const kind = OUTPUT_FEEDBACK_LABELS[d.controller.kind] || labelOf(d.controller.kind);
+    const kind = labelOf(d.controller.kind);
     name.textContent = `${d.name} (${d.vehicle}, ${kind})`;
     const m = d.metrics;
     const mp = m.body_position_overshoot_pct;

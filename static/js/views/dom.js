@@ -25,3 +25,21 @@ export function markStale(els, stale) {
     else el.removeAttribute("aria-busy");
   }
 }
+
+/**
+ * Fill a select with one option per controller kind: its key as the value, its description as the tooltip.
+ * @param {HTMLSelectElement} select
+ * @param {import("../util.js").ControllerKind[]} kinds in the order to offer them
+ * @param {(kind: import("../util.js").ControllerKind) => string} [text] the option's text (default: the label)
+ */
+export function kindOptions(select, kinds, text = (k) => k.label) {
+  select.replaceChildren(
+    ...kinds.map((k) => {
+      const opt = document.createElement("option");
+      opt.value = k.key;
+      opt.textContent = text(k);
+      opt.title = k.description;
+      return opt;
+    }),
+  );
+}

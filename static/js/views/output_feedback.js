@@ -5,14 +5,19 @@
 // feasibility verdict, and what sampling costs. Every number shown comes
 // from the API (POST /api/design/lqg or /api/design/discrete).
 
-import { cell, fmt, metricLabel, table } from "../util.js";
+import { cell, fmt, labelOf, metricLabel, table } from "../util.js";
 import { byId } from "./dom.js";
 
-/** The output-feedback kinds of a controller spec (the API's). */
-export const OUTPUT_FEEDBACK_KINDS = new Set(["lqg", "static_output", "discrete"]);
-
-/** Display names of the output-feedback kinds. */
-export const OUTPUT_FEEDBACK_LABELS = { lqg: "LQG", static_output: "static output feedback", discrete: "discrete LQG" };
+/**
+ * The comparison label of an LQG designed in this fieldset: the kind's label, with the sample
+ * rate when it runs on an ECU (e.g. "LQG 200 Hz").
+ * @param {{kind: string, sample_rate_hz?: number}|null|undefined} spec a controller spec of the API
+ * @returns {string}
+ */
+export function outputFeedbackLabel(spec) {
+  const lqg = labelOf("lqg");
+  return spec?.kind === "discrete" ? `${lqg} ${fmt(spec.sample_rate_hz)} Hz` : lqg;
+}
 
 /**
  * @typedef {object} OutputFeedbackInputs what the fieldset holds, as typed
@@ -159,8 +164,7 @@ export class OutputFeedbackView {
    * @returns {string}
    */
   label(spec) {
-    if (spec?.kind !== "discrete") return "LQG";
-    return `LQG ${fmt(spec.sample_rate_hz)} Hz`;
+    return outputFeedbackLabel(spec);
   }
 
   /** @param {string|null} msg the problem, or null */
@@ -180,7 +184,7 @@ export class OutputFeedbackView {
       return;
     }
     const rows = [this.#marginRow("LQR (full state)", ans.lqr.margins, true)];
-    const name = ans.kind === "discrete" ? `LQG ${fmt(ans.controller.sample_rate_hz)} Hz` : "LQG";
+    const name = outputFeedbackLabel({ kind: ans.kind, sample_rate_hz: ans.controller.sample_rate_hz });
     rows.push(this.#marginRow(name, ans.margins, ans.stable));
     const sof = ans.static_output_feedback;
     if (sof?.margins) rows.push(this.#marginRow("static u = -F y", sof.margins, sof.stable));

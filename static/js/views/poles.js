@@ -3,8 +3,8 @@
 // specs' region, and a view control that says how many points lie outside.
 
 import { plotPoles } from "../plots.js";
+import { isOutputFeedback } from "../util.js";
 import { byId, markStale } from "./dom.js";
-import { OUTPUT_FEEDBACK_KINDS } from "./output_feedback.js";
 
 /** The views of the map: a zoom on the dominant poles, every point linear, every point log-polar. */
 const MODES = {
@@ -84,7 +84,7 @@ export class PolesView {
     for (const r of results) {
       if (r.kind === "passive") continue;
       const K = r.sim.controller?.K;
-      const stateFeedback = !OUTPUT_FEEDBACK_KINDS.has(r.controller?.kind) && Array.isArray(K) && K.length === nStates;
+      const stateFeedback = !isOutputFeedback(r.controller?.kind) && Array.isArray(K) && K.length === nStates;
       const loop = {
         kind: r.kind,
         label: r.label,

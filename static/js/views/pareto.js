@@ -1,4 +1,4 @@
-// The Trade-off tab: the settings of a multi-objective (NSGA-II) run, its
+// The Pareto tab: the settings of a multi-objective (NSGA-II) run, its
 // front growing live with the reference designs on the same axes, the
 // hypervolume per generation, and the design picked from the front.
 
@@ -22,27 +22,27 @@ const DEFAULT_AXES = ["comfort", "travel", ""];
  * @property {number|null} picked the picked front point's index
  */
 
-/** The Trade-off tab. */
-export class TradeoffView {
+/** The Pareto tab. */
+export class ParetoView {
   constructor() {
-    this.axes = [0, 1, 2].map((i) => byId(`to-obj-${i}`));
-    this.scenario = byId("to-scenario");
-    this.stepSpecs = byId("to-step-specs");
-    this.formRoot = byId("to-form");
+    this.axes = [0, 1, 2].map((i) => byId(`pareto-obj-${i}`));
+    this.scenario = byId("pareto-scenario");
+    this.stepSpecs = byId("pareto-step-specs");
+    this.formRoot = byId("pareto-form");
     this.form = null;
-    this.start = byId("to-start");
-    this.cancel = byId("to-cancel");
-    this.progress = byId("to-progress");
-    this.status = byId("to-status");
-    this.error = byId("to-error");
-    this.plot = byId("plot-tradeoff");
-    this.refs = byId("to-refs");
+    this.start = byId("pareto-start");
+    this.cancel = byId("pareto-cancel");
+    this.progress = byId("pareto-progress");
+    this.status = byId("pareto-status");
+    this.error = byId("pareto-error");
+    this.plot = byId("plot-pareto");
+    this.refs = byId("pareto-refs");
     this.hv = byId("plot-hv");
-    this.pickedBox = byId("to-picked");
-    this.pickedInfo = byId("to-picked-info");
-    this.name = byId("to-design-name");
-    this.save = byId("to-save");
-    this.saveError = byId("to-save-error");
+    this.pickedBox = byId("pareto-picked");
+    this.pickedInfo = byId("pareto-picked-info");
+    this.name = byId("pareto-design-name");
+    this.save = byId("pareto-save");
+    this.saveError = byId("pareto-save-error");
     this.onPick = () => {};
     this.clickBound = false;
   }
