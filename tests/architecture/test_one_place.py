@@ -79,3 +79,46 @@ def test_the_dashboard_writes_no_kind_label_or_colour_of_its_own() -> None:
         for k in CONTROLLER_KINDS:
             assert f'"{k.label}"' not in code, (path.name, k.label)
             assert f'{k.key}: "#' not in code, (path.name, k.key)
+
+
+def test_each_home_of_the_table_holds_its_concept() -> None:
+    # ARCHITECTURE.md "One concept, one place": every home named there exists
+    import importlib
+
+    homes = {
+        "core.models.vehicles": "VEHICLES",
+        "core.simulation.metric_registry": "METRICS",
+        "core.design.controllers": "design_controller",
+        "core.models.loop": "closed_loop_matrix",
+        "core.numerics.stability": "is_stable",
+        "core.simulation.scenario": "Scenario",
+        "core.engine": "SimulationSpec",
+        "core.design.kinds": "CONTROLLER_KINDS",
+        "app.kinds": "KINDS",
+        "core.design.spec_check": "SPEC_METRICS",
+        "core.design.feasibility": "assess",
+        "core.models.model": "modes",
+        "core.optimisation.pareto.config": "OBJECTIVES",
+        "core.optimisation.generations": "GenerationLoop",
+        "core.simulation.comfort": "wk_cascade",
+        "core.base.memo": "LRU",
+    }
+    for module, name in homes.items():
+        assert hasattr(importlib.import_module(module), name), (module, name)
+    table = (ROOT / "ARCHITECTURE.md").read_text()
+    for module, name in homes.items():
+        assert f"`{module.replace('.', '/')}.py`" in table and name in table, (module, name)
+
+
+def test_a_metric_is_defined_only_in_the_registry() -> None:
+    assert _hits(r"MetricInfo\(", {"core/simulation/metric_registry.py"}) == []
+
+
+def test_only_vehicles_js_names_a_vehicle_in_the_browser() -> None:
+    for path in sorted((ROOT / "static" / "js").rglob("*.js")):
+        if path.name == "vehicles.js":
+            continue
+        code = "\n".join(
+            ln for ln in path.read_text().splitlines() if not ln.lstrip().startswith(("*", "//"))
+        )
+        assert '"quarter-car"' not in code and '"half-car"' not in code, path.name
