@@ -229,9 +229,19 @@ def test_batched_expm_agrees_with_scipy(qcar: StateSpaceModel, hcar: StateSpaceM
         ours = fused._discretize_foh(cl.A, cl.B, dt)
         ref = discretize_foh(cl.A, cl.B, dt)
         for a, b in zip(ours, ref, strict=True):
+            # 1e-14 of the largest entry: the property fused._expm documents (balanced, the
+            # half-car needs one squaring at 5 ms, the quarter-car none); 4.6e-15 seen
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * np.abs(b).max())
+    # two Pade-13 scaling-and-squaring codes each err by ~ k eps kappa_exp(M) per squaring
+    # (Higham, Functions of Matrices, 10.3; scipy's expm_cond is kappa_exp), normwise: an
+    # elementwise 1e-13 is not a bound (1.3e-14 relative, 11 kappa eps, seen here)
     M = np.random.default_rng(0).normal(size=(5, 6, 6))
-    np.testing.assert_allclose(fused._expm(M), linalg.expm(M), rtol=1e-13, atol=1e-13)
+    ours, ref = fused._expm(M), linalg.expm(M)
+    eps = np.finfo(float).eps
+    for a, b, m in zip(ours, ref, M, strict=True):
+        s = max(np.ceil(np.log2(np.abs(m).sum(axis=0).max() / 5.37)), 0)  # squarings
+        bound = 4 * (s + 1) * m.shape[0] * linalg.expm_cond(m) * eps * np.linalg.norm(b)
+        assert np.linalg.norm(a - b) <= bound
 
 
 def test_bad_input_names_the_field() -> None:
@@ -326,6 +336,19 @@ def test_untracked_statistics_leave_the_tracked_ones_unchanged(qcar: StateSpaceM
     assert (full.argmax >= 0).all()
 
 
+def _signal_scale(values: dict[str, np.ndarray], key: str) -> float:
+    """The size of the signal a metric is taken of, where it is not the metric's own.
+
+    A mean of the power (or of its positive part) sums samples of size ``power_peak_w``
+    to a value up to 1e4 times smaller (0.2 W of a half-car's step, peaks of kW): an ulp
+    of each sample is ``eps * power_peak_w`` in the mean, not ``eps * |mean|`` (2.4e-13
+    relative to the mean seen). Every other metric is its own scale (0 adds nothing).
+    """
+    if key.startswith("power_mean"):
+        return float(np.max(np.abs(values["power_peak_w"])))
+    return 0.0
+
+
 @pytest.mark.parametrize("vehicle", ["quarter-car", "half-car"])
 def test_a_metric_subset_equals_the_full_evaluation(
     vehicle: str, qcar: StateSpaceModel, hcar: StateSpaceModel
@@ -335,7 +358,8 @@ def test_a_metric_subset_equals_the_full_evaluation(
     # level crossings without the rise time), and each
     # value it computes is the same: the GA's set, and each metric on its own. 1e-14: a
     # subset simulates fewer output rows, and numpy's batched products of another shape may
-    # round the first and last samples one ulp apart (so it did before rows were left untracked)
+    # round the first and last samples one ulp apart (so it did before rows were left untracked);
+    # a power mean's ulps are those of the power's peak (_signal_scale)
     from core.models.params import TimeGrid
     from core.simulation.evaluation import evaluate
 
@@ -350,7 +374,13 @@ def test_a_metric_subset_equals_the_full_evaluation(
             some = evaluate(model, cl, road, grid, metrics=keys).values
             for k in keys:
                 if k in every:
-                    np.testing.assert_allclose(some[k], every[k], rtol=1e-14, atol=0, err_msg=k)
+                    np.testing.assert_allclose(
+                        some[k],
+                        every[k],
+                        rtol=1e-14,
+                        atol=1e-14 * _signal_scale(every, k),
+                        err_msg=k,
+                    )
 
 
 @pytest.mark.parametrize("vehicle", ["quarter-car", "half-car"])
@@ -363,7 +393,8 @@ def test_the_trajectory_path_computes_each_statistic_as_alone(
     # values of the simulated rows in one pass each; the values are the same. 1e-12: one
     # metric alone simulates other rows (without the Wk cascade's states, say), which rounds
     # the trajectories an ulp apart, and an overshoot (peak - 1) / 1 amplifies that 15-fold;
-    # a statistic of the wrong signal or row would differ in the first digits
+    # a statistic of the wrong signal or row would differ in the first digits; a power mean
+    # errs by ulps of the power's peak, up to 1e4 times the mean (_signal_scale)
     from core.models.params import TimeGrid
     from core.simulation.evaluation import evaluate
 
@@ -377,4 +408,6 @@ def test_the_trajectory_path_computes_each_statistic_as_alone(
         assert len(every) >= 30 and np.all(every["body_accel_wk_vdv_m_s1_75"] > 0)
         for k in every:
             alone = evaluate(model, cl, road, grid, metrics=[k], path="trajectory").values[k]
-            np.testing.assert_allclose(alone, every[k], rtol=1e-12, atol=0, err_msg=k)
+            np.testing.assert_allclose(
+                alone, every[k], rtol=1e-12, atol=1e-12 * _signal_scale(every, k), err_msg=k
+            )

@@ -30,9 +30,20 @@ def test_sensors_that_are_model_outputs_have_the_models_rows(
     assert len(names) >= 2
     m = measurement(model, names)
     rows = [model.output_index(n) for n in names]
-    np.testing.assert_allclose(m.C, model.C[rows], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(m.D_u, model.D_u[rows], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(m.D_w, model.D_w[rows], rtol=0, atol=1e-12)
+    # a sensor's row is acc @ (T^-1 A T)[rows] @ T^-1 (core.models.sensors._row): three
+    # products of n-term sums, each exact to gamma_n of the *unsigned* products (Higham,
+    # Accuracy and Stability, 3.5), with acc a selector or lever arms of a few metres.
+    # A fixed atol (1e-12 once) is below one ulp of the half-car's 1.1e4 entries; 8 n eps
+    # of |T^-1||A||T||T^-1| holds on any BLAS (5.7e-13 seen, 1.8e-4 of the bound)
+    T = model.state_map
+    Ti = np.abs(np.linalg.inv(T))
+    gamma = 8 * model.n_states * np.finfo(float).eps
+    scale_c = float((Ti @ np.abs(model.A) @ np.abs(T) @ Ti).max())
+    np.testing.assert_allclose(m.C, model.C[rows], rtol=0, atol=gamma * scale_c)
+    scale_u = float((Ti @ np.abs(model.B_u)).max())
+    np.testing.assert_allclose(m.D_u, model.D_u[rows], rtol=0, atol=gamma * scale_u)
+    scale_w = float((Ti @ np.abs(model.B_w)).max()) + 1.0  # + the road's own coefficient
+    np.testing.assert_allclose(m.D_w, model.D_w[rows], rtol=0, atol=gamma * scale_w)
     assert not np.any(m.D_wd)
 
 

@@ -43,9 +43,41 @@ def test_small_lyapunov_singular_member_is_inf_alone() -> None:
     np.testing.assert_allclose(P[1], np.diag([0.5, 0.25]), rtol=1e-15)
 
 
+def _riccati_gap_bound(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float, P: np.ndarray, Pc: np.ndarray
+) -> float:
+    """How far two solutions of one Riccati equation may lie apart, from their residuals.
+
+    To first order ``dP`` solves ``Acl' dP + dP Acl = -(Res(P) - Res(Pc))``, so
+    ``|dP| <= |L^-1| (|Res(P)| + |Res(Pc)|)`` with ``L(X) = Acl' X + X Acl`` (the
+    separation of Acl' and -Acl: Kronecker form, n <= 6 here). Each residual is
+    taken no smaller than its own rounding, ``n eps`` times the size of its terms.
+    Ill-conditioned random plants make ``|L^-1|`` large: then two correct solvers
+    (ours, scipy's Schur method) differ by more than 1e-9 of ``|P|`` on some BLAS
+    kernels (2.1e-9 seen with OpenBLAS's Sandybridge kernels), by rounding alone.
+    """
+    n = A.shape[0]
+    eps = np.finfo(float).eps
+    Acl = A - B @ (B.T @ Pc) / r
+    L = np.kron(np.eye(n), Acl.T) + np.kron(Acl.T, np.eye(n))
+    inv_sep = 1.0 / float(np.linalg.svd(L, compute_uv=False)[-1])
+
+    def res(X: np.ndarray) -> float:
+        AtX = A.T @ X
+        XB = X @ B
+        terms = 2 * np.linalg.norm(AtX) + np.linalg.norm(XB @ XB.T) / r + np.linalg.norm(Q)
+        R_ = AtX + AtX.T - XB @ XB.T / r + Q
+        return max(float(np.linalg.norm(R_)), n * eps * float(terms))
+
+    return 2.0 * inv_sep * (res(P) + res(Pc))
+
+
 @pytest.mark.parametrize("n", range(1, MAX_ORDER + 1))
 def test_root_locus_equals_control_lqr(n: int) -> None:
-    # reference: control.lqr (scipy's Schur solver), 1e-9 relative as lqr_batch's contract
+    # reference: control.lqr (scipy's Schur solver). lqr_batch's contract is its Riccati
+    # residual (below); two solvers then agree to 1e-9 relative, or, where the loop's
+    # Lyapunov operator is ill-conditioned, to its conditioning times the residuals
+    # (_riccati_gap_bound), whichever is larger
     for seed in range(4):
         A, B = _plant(n, 100 * n + seed)
         rng = np.random.default_rng(seed)
@@ -60,8 +92,10 @@ def test_root_locus_equals_control_lqr(n: int) -> None:
         assert float(rel.max()) < 1e-10  # random plants up to n = 6: 7e-12 at worst
         for i in range(6):
             Kc, Pc, Ec = control.lqr(A, B, Q[i], np.array([[R[i]]]), method="scipy")
-            np.testing.assert_allclose(K[i], Kc, rtol=0, atol=1e-9 * np.abs(Kc).max())
-            np.testing.assert_allclose(P[i], Pc, rtol=0, atol=1e-9 * np.abs(Pc).max())
+            dP = _riccati_gap_bound(A, B, Q[i], R[i], P[i], Pc)
+            dK = float(np.linalg.norm(B, 2)) / R[i] * dP  # K = R^-1 B' P
+            np.testing.assert_allclose(K[i], Kc, rtol=0, atol=max(1e-9 * np.abs(Kc).max(), dK))
+            np.testing.assert_allclose(P[i], Pc, rtol=0, atol=max(1e-9 * np.abs(Pc).max(), dP))
             np.testing.assert_allclose(
                 np.sort_complex(poles[i]),
                 np.sort_complex(Ec),
