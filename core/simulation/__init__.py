@@ -60,6 +60,7 @@ from core.simulation.metric_registry import (
     Signal,
     metric,
     metrics_for_outputs,
+    register_metric,
 )
 from core.simulation.response import (
     Response,
@@ -112,6 +113,7 @@ __all__ = [
     "minmax_indices",
     "mtvv",
     "reduce_outputs",
+    "register_metric",
     "running_rms",
     "simulate",
     "time_axis",

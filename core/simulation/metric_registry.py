@@ -25,6 +25,8 @@ The same quantities relative to the response's own final value (MATLAB's
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
@@ -37,6 +39,7 @@ __all__ = [
     "Signal",
     "metric",
     "metrics_for_outputs",
+    "register_metric",
 ]
 
 Applies = Literal["step", "any", "loop"]
@@ -451,6 +454,30 @@ def _metrics_for(outputs: tuple[str, ...], step: bool) -> tuple[str, ...]:
             continue
         keys.append(m.key)
     return tuple(keys)
+
+
+@contextmanager
+def register_metric(info: MetricInfo) -> Iterator[MetricInfo]:
+    """Add ``info`` to :data:`METRICS` while the ``with`` block runs (tests, plug-ins).
+
+    A permanent metric is an entry of ``_registry()`` instead. The metric lists
+    kept per set of model outputs are dropped on entry and on exit, so every
+    evaluation sees the registry as it is.
+
+    Raises
+    ------
+    ValueError
+        A metric of that key exists already.
+    """
+    if info.key in METRICS:
+        raise ValueError(f"metric {info.key!r} is already registered")
+    METRICS[info.key] = info
+    _metrics_for.cache_clear()
+    try:
+        yield info
+    finally:
+        del METRICS[info.key]
+        _metrics_for.cache_clear()
 
 
 #: The metrics of the plant-uncertainty studies (sensitivity, Monte Carlo), in table order.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import os
 import signal
 import socket
@@ -11,7 +12,8 @@ import tempfile
 import time
 import urllib.error
 import urllib.request
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Coroutine, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +42,17 @@ def client(tmp_path: Path) -> Iterator[TestClient]:
     app = create_app(Settings(db=f"sqlite:///{tmp_path}/studio.db", executor="thread", workers=2))
     with TestClient(app) as c:
         yield c
+
+
+def run_coroutine(coro: Coroutine[Any, Any, Any]) -> Any:
+    """``asyncio.run(coro)`` in a thread of its own.
+
+    With pytest-xdist a worker may have run the browser tests first, whose
+    session-wide Playwright (sync API) keeps an event loop running in the main
+    thread; ``asyncio.run`` refuses to start there.
+    """
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
 
 
 def free_port() -> int:

@@ -47,7 +47,7 @@ from core.optimisation.pareto.config import ParetoConfig
 from core.optimisation.pareto.problem import pareto_problem as pareto_problem
 from core.studies.robustness import Uncertainty, monte_carlo
 
-from .conftest import free_port
+from .conftest import free_port, run_coroutine
 
 
 class _Kept(Executor):
@@ -108,7 +108,7 @@ def _run_job(
             await runner.stop()
             store.close()
 
-    return asyncio.run(go())
+    return run_coroutine(go())
 
 
 @pytest.mark.timeout(180)

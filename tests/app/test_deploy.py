@@ -24,7 +24,7 @@ from app.settings import Settings
 from core.optimisation.ga.algorithm import run_ga
 from core.optimisation.ga.config import GAConfig
 
-from .conftest import Server
+from .conftest import Server, run_coroutine
 
 Factory = Callable[..., TestClient]
 
@@ -94,7 +94,7 @@ def test_a_slow_body_gets_408_naming_the_setting(tmp_path: Path) -> None:
         await asyncio.wait_for(app(scope, receive, send), 5)
         assert time.monotonic() - t0 < 2
 
-    asyncio.run(go())
+    run_coroutine(go())
     start = next(m for m in sent if m["type"] == "http.response.start")
     body = json.loads(
         b"".join(m.get("body", b"") for m in sent if m["type"] == "http.response.body")

@@ -26,10 +26,10 @@ from core.models import (
     closed_loop,
     quarter_car,
 )
-from core.simulation import METRICS, MetricInfo, evaluate
+from core.simulation import METRICS, MetricInfo, evaluate, register_metric
 
 
-def test_a_metric_is_one_registry_entry(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_metric_is_one_registry_entry() -> None:
     # the largest signed actuator force on the step (the registry had only |force| peaks);
     # reference: numpy's max of the kept force trajectory, the same samples (1e-12)
     info = MetricInfo(
@@ -44,16 +44,20 @@ def test_a_metric_is_one_registry_entry(monkeypatch: pytest.MonkeyPatch) -> None
         output="actuator_force",
     )
     assert info.key not in METRICS
-    monkeypatch.setitem(METRICS, info.key, info)
     model = quarter_car(PAPER_QUARTER_CAR)
     K = design_controller(model, LQRSpec(kind="lqr", Q_diag=[100, 1, 62, 1], R=1e-8))
     loop = closed_loop(model, K)
     road, grid = StepRoad(amplitude_m=1.0), TimeGrid(duration_s=2.0, dt_s=1e-3)
     kept = evaluate(model, loop, road, grid, metrics=["force_peak_n"], keep=["actuator_force"])
     want = float(np.max(kept.outputs["actuator_force"][0]))
-    for path in ("fused", "trajectory"):
-        ev = evaluate(model, loop, road, grid, metrics=[info.key], path=path)  # type: ignore[arg-type]
-        assert float(ev.values[info.key][0]) == pytest.approx(want, rel=1e-12, abs=1e-9)
+    evaluate(model, loop, road, grid)  # the metric lists of this model are kept now
+    with register_metric(info):
+        for path in ("fused", "trajectory"):
+            ev = evaluate(model, loop, road, grid, metrics=[info.key], path=path)  # type: ignore[arg-type]
+            assert float(ev.values[info.key][0]) == pytest.approx(want, rel=1e-12, abs=1e-9)
+            assert info.key in evaluate(model, loop, road, grid).values  # all metrics: it too
+    assert info.key not in METRICS
+    assert info.key not in evaluate(model, loop, road, grid).values
 
 
 class _HalfLQRSpec(BaseModel):

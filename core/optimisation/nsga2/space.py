@@ -207,8 +207,7 @@ class VariableSpace:
         >>> VariableSpace.of([0.0], [1.0], log=[True], names=["r1"])  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        core.optimisation.nsga2.space.VariableBoundsError: log-scaled variable 'r1' (index 0) needs
-        positive...
+        core.optimisation.nsga2.space.VariableBoundsError: log-scaled variable 'r1' (index 0)...
         """
         lo = np.array(xl, dtype=float)
         hi = np.array(xu, dtype=float)
