@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint lint-js docs clean chromium cluster bench-scale
+.PHONY: run test test-long lint lint-js docs clean chromium cluster bench-scale
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -55,11 +55,17 @@ lint: $(STAMP) lint-js
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir var/site
 
-## make test: install if needed, lint, build the docs, then the whole test suite with
-## coverage on both cores (pytest-xdist, a test file per worker), the 20 slowest printed
+## make test: install if needed, lint, build the docs, then the test suite with coverage
+## on both cores (pytest-xdist, a test file per worker), the 20 slowest printed. The long
+## fuzzing and load runs (marker "long") are make test-long's.
 test: $(STAMP) chromium lint docs
 	mkdir -p var
-	$(PY) -m pytest -n 2 --dist loadfile --cov=core --cov=app --cov-report=term:skip-covered --cov-report=json:var/coverage.json
+	$(PY) -m pytest -n 2 --dist loadfile -m "not long" --cov=core --cov=app --cov-report=term:skip-covered --cov-report=json:var/coverage.json
+
+## make test-long: the long runs alone (the schemathesis CLI over every operation and
+## phase, 20 clients for 20 s); CI runs them after make test
+test-long: $(STAMP)
+	$(PY) -m pytest -n 2 -m long
 
 ## make cluster: PostgreSQL, a Dask scheduler, two Dask workers and two API replicas on
 ## loopback ports (URLs printed); Ctrl-C stops them all. PostgreSQL runs as the postgres user.

@@ -45,6 +45,7 @@ def _lower(headers: Any) -> dict[str, str]:
     return {k.lower(): v for k, v in headers.items()}
 
 
+@pytest.mark.long  # make test-long (CI)
 @pytest.mark.timeout(300)
 def test_twenty_clients_lose_nothing_and_stay_bounded(
     server_factory: type[Server], monkeypatch: pytest.MonkeyPatch

@@ -94,6 +94,7 @@ def test_a_provenance_integer_beyond_64_bits_is_a_rule_the_service_keeps(
 ST_TIMEOUT_S = 1500
 
 
+@pytest.mark.long  # make test-long (CI)
 @pytest.mark.timeout(ST_TIMEOUT_S + 100)
 def test_schemathesis_cli_reports_no_failure(tmp_path: Path) -> None:
     srv = Server(f"sqlite:///{tmp_path / 'st.db'}")
