@@ -62,10 +62,11 @@ test: $(STAMP) chromium lint docs
 	mkdir -p var
 	$(PY) -m pytest -n 2 --dist loadfile -m "not long" --cov=core --cov=app --cov-report=term:skip-covered --cov-report=json:var/coverage.json
 
-## make test-long: the long runs alone (the schemathesis CLI over every operation and
-## phase, 20 clients for 20 s); CI runs them after make test
+## make test-long: the long runs alone and one at a time, each with the machine to itself
+## (the schemathesis CLI over every operation and phase, 20 clients for 20 s); CI runs
+## them after make test
 test-long: $(STAMP)
-	$(PY) -m pytest -n 2 -m long
+	$(PY) -m pytest -m long
 
 ## make cluster: PostgreSQL, a Dask scheduler, two Dask workers and two API replicas on
 ## loopback ports (URLs printed); Ctrl-C stops them all. PostgreSQL runs as the postgres user.
