@@ -174,3 +174,23 @@ def test_import_linter_breaks_on_a_deliberate_violation(
     assert run.returncode != 0
     broken = run.stdout.split("Broken contracts", 1)[1]
     assert contract in broken, run.stdout
+
+
+def test_the_contributing_guide_lists_every_module_of_each_package() -> None:
+    # docs/contributing.md "Layout": a newcomer finds where a thing goes from that table
+    import re
+
+    rows = {
+        m.group(1): set(re.findall(r"`(\w+)`", m.group(2)))
+        for m in re.finditer(
+            r"^\| \[`(core\.\w+)`\]\([^)]*\) \| (.*) \|$",
+            (ROOT / "docs" / "contributing.md").read_text(),
+            re.M,
+        )
+    }
+    for pkg, listed in rows.items():
+        folder = ROOT / pkg.replace(".", "/")
+        modules = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"}
+        subpackages = {p.name for p in folder.iterdir() if (p / "__init__.py").exists()}
+        assert modules | subpackages == listed - {"core"}, pkg
+    assert len(rows) >= 9
